@@ -1,0 +1,97 @@
+"""Vertical response of the tyre: H_z/y2, response PSDs and E[ż²] (thesis 4.4.3, app. D.2)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .envelope import Envelope
+from .errors import RoughtracError, positive
+from .road import RandomRoad, SineRoad
+from .tyre import TyreState
+
+
+@dataclass(frozen=True)
+class FrequencyBand:
+    """Temporal band [Hz] of the prediction and its trapezoid quadrature (eq. 5.8: 0.1-20 Hz)."""
+
+    low: float = 0.1
+    high: float = 20.0
+    bins: int = 200  # the program G.3 sums 200 steps of 0.1 Hz
+
+    def __post_init__(self) -> None:
+        positive("band low edge", self.low, "Hz")
+        if not self.high > self.low:
+            raise RoughtracError(f"band high edge must exceed the low edge, got {self.low:g}..{self.high:g} Hz")
+        if int(self.bins) < 2:
+            raise RoughtracError(f"band needs at least 2 bins, got {self.bins}")
+
+    def grid(self) -> np.ndarray:
+        """Bin centres f [Hz]."""
+        return np.linspace(self.low, self.high, int(self.bins))
+
+    def weights(self) -> np.ndarray:
+        """Trapezoid weights [Hz] so that ∫ g df ≈ Σ w·g."""
+        return trapezoid_weights(self.grid())
+
+
+def trapezoid_weights(grid: np.ndarray) -> np.ndarray:
+    """Weights [axis units] of the trapezoid rule on a strictly increasing ``grid``."""
+    step = np.diff(grid)
+    w = np.zeros_like(grid, dtype=float)
+    w[:-1] += step / 2.0
+    w[1:] += step / 2.0
+    return w
+
+
+def vertical_gain_sq(f: np.ndarray, natural_frequency: np.ndarray, damping_ratio: np.ndarray) -> np.ndarray:
+    """|H_z/y2(f)|² = r⁴ / ((1 − r²)² + (2ζr)²), r = f/f_n (eq. 4.33, D.2.17)."""
+    r = np.asarray(f) / np.asarray(natural_frequency)
+    r2 = r * r
+    return r2 * r2 / ((1.0 - r2) ** 2 + (2.0 * np.asarray(damping_ratio) * r) ** 2)
+
+
+def enveloped_temporal_psd(
+    road: RandomRoad, state: TyreState, envelope: Envelope, speed: np.ndarray, f: np.ndarray
+) -> np.ndarray:
+    """S_y2(f) [m²/Hz] = |H_E(f/V)|²·S_y1(f/V)/V on the band grid ``f`` (eqs. 2.3-2.4, 3.2)."""
+    speed = np.asarray(speed)[..., None]
+    omega = f / speed
+    gain = envelope.gain(omega, np.asarray(state.half_contact)[..., None], np.asarray(state.pressure)[..., None])
+    return gain**2 * road.spatial_psd(omega) / speed
+
+
+def response_psd(s_y2: np.ndarray, f: np.ndarray, state: TyreState) -> np.ndarray:
+    """S_z(f) [m²/Hz] = |H_z/y2|²·S_y2 of the relative displacement z = y2 − y3 (eq. 4.33)."""
+    fn = np.asarray(state.natural_frequency)[..., None]
+    zeta = np.asarray(state.damping_ratio)[..., None]
+    return vertical_gain_sq(f, fn, zeta) * s_y2
+
+
+def velocity_variance(f: np.ndarray, s_z: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """E[ż²] [m²/s²] = ∫ (2πf)²·S_z(f) df (eqs. D.2.14-D.2.15)."""
+    return np.sum((2.0 * np.pi * f) ** 2 * s_z * weights, axis=-1)
+
+
+@dataclass(frozen=True)
+class SineResponse:
+    """Steady response to h·sin(ωt): amplitude Z [m] of z at excitation ω [rad/s] (eq. D.2.5)."""
+
+    amplitude: np.ndarray
+    excitation: np.ndarray
+    effective_height: np.ndarray
+
+
+def sine_response(road: SineRoad, state: TyreState, envelope: Envelope, speed: np.ndarray) -> SineResponse:
+    """Closed-form response to a sine road at speed V [m/s] (eqs. D.2.2-D.2.5).
+
+    The tyre sees the enveloped wave: h is scaled by |H_E(1/λ)| (1 for ``Envelope("none")``,
+    which is the thesis's D.2 as printed).
+    """
+    speed = positive("speed", speed, "m/s")
+    h = road.amplitude * envelope.gain(1.0 / road.wavelength, state.half_contact, state.pressure)
+    w = 2.0 * np.pi * speed / road.wavelength
+    m, k, c = state.mass, state.stiffness, state.damping
+    amplitude = m * h * w**2 / np.sqrt((k - m * w**2) ** 2 + (c * w) ** 2)  # eq. D.2.5
+    return SineResponse(amplitude=amplitude, excitation=w, effective_height=h)

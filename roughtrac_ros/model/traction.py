@@ -1,0 +1,198 @@
+"""Drawbar pull, its spread, and tractive efficiencies (thesis 4.3, 4.4.2, 4.5, app. D; SPEC §5).
+
+All functions broadcast: pass arrays of pressure, speed, slip or torque to evaluate a sweep
+in one call.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .envelope import Envelope
+from .errors import RoughtracError, as_scalar, finite_array, in_range, positive
+from .response import FrequencyBand, enveloped_temporal_psd, response_psd, sine_response, velocity_variance
+from .road import PowerLawRoad, Road, SineRoad, SmoothRoad, TabulatedRoad
+from .tyre import Tyre, TyreState
+
+# Torque-slip law of the thesis program (G.3 lines 370, 430, 550).
+TORQUE_MAX = 330.0  # N·m
+TORQUE_RATE = 30.0  # 1/slip
+TORQUE_OFFSET = 20.0  # N·m
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Where the wheel works: pressure [Pa], speed V [m/s], slip s [1], torque T [N·m] or None (model)."""
+
+    pressure: float | np.ndarray = 137.9e3
+    speed: float | np.ndarray = 5.0
+    slip: float | np.ndarray = 0.2
+    torque: float | np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        positive("inflation pressure", self.pressure, "Pa")
+        positive("speed", self.speed, "m/s")
+        in_range("slip", self.slip, 0.0, 1.0)
+        if self.torque is not None:
+            positive("torque", self.torque, "N·m")
+
+    def drive_torque(self) -> np.ndarray:
+        """T [N·m]: the given torque, else the torque-slip model at this slip."""
+        return model_torque(self.slip) if self.torque is None else np.asarray(self.torque, dtype=float)
+
+
+def model_torque(slip: float | np.ndarray) -> np.ndarray:
+    """T(s) = T_max(1 − e^(−30 s)) + 20 N·m, the thesis program's torque-slip model."""
+    s = in_range("slip", slip, 0.0, 1.0)
+    return TORQUE_MAX * (1.0 - np.exp(-TORQUE_RATE * s)) + TORQUE_OFFSET
+
+
+def wheel_speed(speed: np.ndarray, rolling_radius: np.ndarray, slip: np.ndarray) -> np.ndarray:
+    """ω_T = V / (r_r (1 − s)) [rad/s] (eq. 4.6); s = 1 is rejected, not divided by."""
+    s = in_range("slip", slip, 0.0, 1.0)
+    return np.asarray(speed) / (np.asarray(rolling_radius) * (1.0 - s))
+
+
+def slip_from_wheel(speed: np.ndarray, rolling_radius: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """Slip s = (r_r ω − V)/(r_r ω) [1] (eq. 4.5), for a wheel turning forward."""
+    omega = positive("wheel speed", omega, "rad/s")
+    return (np.asarray(rolling_radius) * omega - np.asarray(speed)) / (np.asarray(rolling_radius) * omega)
+
+
+@dataclass(frozen=True)
+class DrawbarCoefficients:
+    """J and the equivalent-linearisation parameters ε2 [N·s/m], ε3 [N/m] (eqs. 4.19, 4.26)."""
+
+    j: np.ndarray  # 1/m
+    smooth_mean: np.ndarray  # T/r_o + J·m·g [N]
+    damping_loss: np.ndarray  # ξ c_T / V [N·s²/m²]: multiplies E[ż²] in ε1
+    eps2: np.ndarray
+    eps3: np.ndarray
+
+
+def drawbar_coefficients(torque: np.ndarray, omega: np.ndarray, speed: np.ndarray, state: TyreState) -> DrawbarCoefficients:
+    """Coefficients of DBP(t) = T/r_o + J(mg + c_T ż + k_T z) − ξ c_T ż²/V (eq. 4.19)."""
+    ro, c = state.outer_radius, state.damping
+    j = (torque / (8.0 * ro**3) - state.recovery * c * omega**2 / (12.0 * speed)) * state.contact_coefficient**2  # eq. 4.19
+    return DrawbarCoefficients(
+        j=j,
+        smooth_mean=torque / ro + j * state.load,  # eq. 5.1
+        damping_loss=state.recovery * c / speed,
+        eps2=j * c,  # eq. 4.26
+        eps3=j * state.stiffness,  # eq. 4.26
+    )
+
+
+def dbp_variance(f: np.ndarray, s_z: np.ndarray, weights: np.ndarray, coeff: DrawbarCoefficients) -> np.ndarray:
+    """σ²_DBP [N²] = ∫ |ε3 + i2πf ε2|²·S_z df (eqs. 4.20, 4.28, 5.8)."""
+    e2 = np.asarray(coeff.eps2)[..., None]
+    e3 = np.asarray(coeff.eps3)[..., None]
+    return np.sum((e3**2 + (2.0 * np.pi * f * e2) ** 2) * s_z * weights, axis=-1)
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """Predicted traction at an operating point (fields are arrays for a sweep)."""
+
+    eta_n: np.ndarray  # eq. 4.36
+    eta: np.ndarray  # eq. 4.35
+    dbp_mean: np.ndarray  # N, eq. 4.26 ε1
+    dbp_std: np.ndarray  # N, eq. 5.8
+    zdot_ms: np.ndarray  # E[ż²], m²/s²
+    omega: np.ndarray  # rad/s
+    torque: np.ndarray  # N·m
+    natural_frequency: np.ndarray  # Hz
+    rolling_radius: np.ndarray  # m
+    pressure: np.ndarray  # Pa
+    speed: np.ndarray  # m/s
+    slip: np.ndarray  # 1
+
+    def as_dict(self) -> dict[str, float | list]:
+        """Plain floats (or lists) for JSON."""
+        out: dict[str, float | list] = {}
+        for key, value in asdict(self).items():
+            arr = np.asarray(value, dtype=float)
+            out[key] = float(arr) if arr.ndim == 0 else arr.tolist()
+        return out
+
+
+def efficiencies(dbp_mean: np.ndarray, dbp_std: np.ndarray, speed: np.ndarray, torque: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(η, η_n) = (E[DBP]·V, (E[DBP] − σ)·V) / (T·ω) (eqs. 4.35, 4.36)."""
+    power_in = torque * omega
+    return dbp_mean * speed / power_in, (dbp_mean - dbp_std) * speed / power_in
+
+
+def traction_from_response(
+    f: np.ndarray, s_z: np.ndarray, weights: np.ndarray, state: TyreState, op: OperatingPoint
+) -> Prediction:
+    """Traction at ``op`` from a response PSD S_z(f) [m²/Hz] on a band grid (eqs. 4.26, 5.7, 5.8)."""
+    s_z = finite_array("response PSD", s_z)
+    if np.any(s_z < 0.0):
+        raise RoughtracError("response PSD must be non-negative")
+    zdot_ms = velocity_variance(f, s_z, weights)
+    return _finish(state, op, lambda coeff: (zdot_ms, dbp_variance(f, s_z, weights, coeff)))
+
+
+def predict(
+    road: Road,
+    op: OperatingPoint | None = None,
+    tyre: Tyre | None = None,
+    envelope: Envelope | None = None,
+    band: FrequencyBand | None = None,
+) -> Prediction:
+    """Predict E[DBP], σ_DBP, η and η_n on ``road`` (defaults: the thesis's ch. 5 case)."""
+    op = op or OperatingPoint()
+    tyre = tyre or Tyre()
+    envelope = envelope or Envelope()
+    band = band or FrequencyBand()
+    state = tyre.at(op.pressure)
+    if isinstance(road, SmoothRoad):
+        zero = np.zeros(np.broadcast(op.pressure, op.speed, op.slip).shape)
+        return _finish(state, op, lambda coeff: (zero, zero))  # eqs. 5.1-5.2
+    if isinstance(road, SineRoad):
+        resp = sine_response(road, state, envelope, np.asarray(op.speed, dtype=float))
+        zdot_ms = 0.5 * resp.amplitude**2 * resp.excitation**2  # eq. D.2.6
+
+        def sine_terms(coeff: DrawbarCoefficients) -> tuple[np.ndarray, np.ndarray]:
+            var = 0.5 * resp.amplitude**2 * ((coeff.eps2 * resp.excitation) ** 2 + coeff.eps3**2)  # eq. D.2.9
+            return zdot_ms, var
+
+        return _finish(state, op, sine_terms)
+    if isinstance(road, (PowerLawRoad, TabulatedRoad)):
+        f, w = band.grid(), band.weights()
+        s_y2 = enveloped_temporal_psd(road, state, envelope, np.asarray(op.speed, dtype=float), f)
+        return traction_from_response(f, response_psd(s_y2, f, state), w, state, op)
+    raise RoughtracError(f"unknown road description {road!r}")
+
+
+def _finish(state: TyreState, op: OperatingPoint, terms) -> Prediction:
+    speed = np.asarray(op.speed, dtype=float)
+    slip = np.asarray(op.slip, dtype=float)
+    torque = op.drive_torque()
+    omega = wheel_speed(speed, state.rolling_radius, slip)
+    coeff = drawbar_coefficients(torque, omega, speed, state)
+    zdot_ms, var = terms(coeff)
+    mean = coeff.smooth_mean - coeff.damping_loss * zdot_ms  # eq. 4.26 ε1, eq. 5.7
+    std = np.sqrt(np.maximum(var, 0.0))
+    eta, eta_n = efficiencies(mean, std, speed, torque, omega)
+    shape = np.broadcast(mean, std, eta_n, state.pressure, speed, slip).shape
+
+    def out(value: np.ndarray) -> float | np.ndarray:
+        return as_scalar(np.broadcast_to(value, shape))
+
+    return Prediction(
+        eta_n=out(eta_n),
+        eta=out(eta),
+        dbp_mean=out(mean),
+        dbp_std=out(std),
+        zdot_ms=out(zdot_ms),
+        omega=out(omega),
+        torque=out(torque),
+        natural_frequency=out(state.natural_frequency),
+        rolling_radius=out(state.rolling_radius),
+        pressure=out(state.pressure),
+        speed=out(speed),
+        slip=out(slip),
+    )

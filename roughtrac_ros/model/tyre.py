@@ -1,0 +1,127 @@
+"""Tyre description and its properties at an inflation pressure (thesis ch. 4, 6; SPEC §3).
+
+The default :class:`Tyre` is the thesis's Michelin 7:00 R16 XCL radial (buffed), whose
+stiffness, contact-length coefficient and damping ratio follow the empirical laws of
+eqs. 6.2-6.4 in the inflation pressure. Every property can be overridden to describe
+another tyre.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .errors import RoughtracError, positive
+
+GRAVITY = 9.81  # m/s², the thesis's program value (G.3 line 390)
+
+
+@dataclass(frozen=True)
+class Tyre:
+    """A tyre and the load it carries; ``None`` overrides follow the 7:00 R16 XCL laws."""
+
+    mass: float = 200.0  # kg on the axle (N = m g), ch. 5
+    outer_radius: float = 0.374  # m, undeflected r_o (0.748 m diameter)
+    section_height: float = 0.17  # m, H
+    width: float = 0.114  # m
+    recovery_constant: float = 7.0  # A in xi = 1 - exp(-A D / H): 7 radial, 15 bias
+    stiffness: float | None = None  # N/m; default eq. 6.2
+    damping_ratio: float | None = None  # 1; default eq. 6.4
+    contact_coefficient: float | None = None  # q in m/N^0.5; default eq. 6.3
+
+    def __post_init__(self) -> None:
+        for name in ("mass", "outer_radius", "section_height", "width", "recovery_constant"):
+            positive(f"tyre {name}", getattr(self, name))
+        for name in ("stiffness", "damping_ratio", "contact_coefficient"):
+            if getattr(self, name) is not None:
+                positive(f"tyre {name}", getattr(self, name))
+
+    def with_overrides(self, **overrides: float | None) -> "Tyre":
+        """Copy with the given fields replaced (``None`` values are ignored)."""
+        return replace(self, **{k: v for k, v in overrides.items() if v is not None})
+
+    @property
+    def load(self) -> float:
+        """Static wheel load N = m g [N]."""
+        return self.mass * GRAVITY
+
+    def at(self, pressure: float | np.ndarray) -> "TyreState":
+        """Tyre properties at inflation pressure ``pressure`` [Pa] (scalar or array)."""
+        return tyre_state(self, pressure)
+
+
+@dataclass(frozen=True)
+class TyreState:
+    """Properties of a loaded tyre at one inflation pressure (arrays broadcast)."""
+
+    pressure: np.ndarray  # Pa
+    mass: float  # kg
+    load: float  # N
+    outer_radius: float  # m
+    stiffness: np.ndarray  # k_T, N/m
+    damping_ratio: np.ndarray  # zeta
+    contact_coefficient: np.ndarray  # q, m/N^0.5
+    natural_frequency: np.ndarray  # f_n, Hz
+    damping: np.ndarray  # c_T, N s/m
+    deflection: np.ndarray  # D, m
+    rolling_radius: np.ndarray  # r_r, m
+    recovery: np.ndarray  # xi
+    half_contact: np.ndarray  # d, m
+
+
+def stiffness_law(pressure: np.ndarray) -> np.ndarray:
+    """Vertical stiffness of the 7:00 R16 XCL [N/m] at pressure [Pa]."""
+    return 30000.0 + 0.773 * pressure  # eq. 6.2
+
+
+def contact_coefficient_law(pressure: np.ndarray) -> np.ndarray:
+    """Contact-length coefficient q [m/N^0.5] at pressure [Pa]."""
+    return (-4.61 * np.log10(pressure) + 26.82) * 1e-3  # eq. 6.3
+
+
+def damping_ratio_law(pressure: np.ndarray) -> np.ndarray:
+    """Damping ratio of the 7:00 R16 XCL [1] at pressure [Pa]."""
+    return -0.1363 * np.log10(pressure) + 0.7884  # eq. 6.4
+
+
+def tyre_state(tyre: Tyre, pressure: float | np.ndarray) -> TyreState:
+    """Evaluate ``tyre`` at inflation pressure [Pa]; raises if a law leaves its valid range."""
+    p = positive("inflation pressure", pressure, "Pa")
+    k = stiffness_law(p) if tyre.stiffness is None else np.full_like(p, tyre.stiffness)
+    q = contact_coefficient_law(p) if tyre.contact_coefficient is None else np.full_like(p, tyre.contact_coefficient)
+    zeta = damping_ratio_law(p) if tyre.damping_ratio is None else np.full_like(p, tyre.damping_ratio)
+    # The log laws cross zero near 600 kPa; beyond that the fitted tyre does not exist.
+    for name, value in (("contact-length coefficient q (eq. 6.3)", q), ("damping ratio (eq. 6.4)", zeta)):
+        if np.any(value <= 0.0):
+            raise RoughtracError(
+                f"inflation pressure {_max(p):g} Pa is outside the tyre's law for the {name}; "
+                "give the property explicitly for such a tyre"
+            )
+    load = tyre.load
+    omega_n = np.sqrt(k / tyre.mass)
+    deflection = load / k
+    if np.any(deflection >= tyre.section_height):
+        raise RoughtracError(
+            f"static deflection {_max(deflection):.3g} m reaches the section height "
+            f"{tyre.section_height:g} m: the tyre is flat at this load and pressure"
+        )
+    return TyreState(
+        pressure=p,
+        mass=tyre.mass,
+        load=load,
+        outer_radius=tyre.outer_radius,
+        stiffness=k,
+        damping_ratio=zeta,
+        contact_coefficient=q,
+        natural_frequency=omega_n / (2.0 * np.pi),
+        damping=2.0 * zeta * tyre.mass * omega_n,
+        deflection=deflection,
+        rolling_radius=tyre.outer_radius - deflection,  # program G.3 line 500
+        recovery=1.0 - np.exp(-tyre.recovery_constant * deflection / tyre.section_height),  # eq. 4.10 (Bekker)
+        half_contact=0.5 * q * np.sqrt(load),  # eq. 4.18
+    )
+
+
+def _max(value: np.ndarray) -> float:
+    return float(np.max(value))
