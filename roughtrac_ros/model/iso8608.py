@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import RoughtracError
-from .psd import band_mask
+from .psd import log_bands
 
 N0 = 0.1  # c/m, ISO 8608 reference spatial frequency
 WAVINESS = 2.0  # w of the standard's class lines
@@ -44,15 +44,13 @@ def classify(gd_n0: float) -> str:
 
 
 def gd_n0(omega: np.ndarray, psd: np.ndarray, band: tuple[float, float]) -> float:
-    """Gd(n0) [m³] of the line of slope −w that best fits log S over ``band`` [c/m]."""
-    omega = np.asarray(omega, dtype=float)
-    psd = np.asarray(psd, dtype=float)
-    mask = band_mask(omega, band) & (psd > 0.0)
-    if mask.sum() < 1:
+    """Gd(n0) [m³] of the line of slope −w that best fits log S over ``band`` [c/m] (1/10-decade means)."""
+    x, y = log_bands(omega, psd, band)
+    keep = y > 0.0
+    if not np.any(keep):
         raise RoughtracError(f"no positive PSD point in band {band[0]:g}..{band[1]:g} c/m")
-    w = 1.0 / omega[mask]  # equal weight per decade, as in psd.fit_power_law
-    log_gd = np.log10(psd[mask]) + WAVINESS * np.log10(omega[mask] / N0)
-    return float(10.0 ** np.average(log_gd, weights=w))
+    log_gd = np.log10(y[keep]) + WAVINESS * np.log10(x[keep] / N0)
+    return float(10.0 ** np.mean(log_gd))
 
 
 def gd_of_power_law(go: float, n: float) -> float:

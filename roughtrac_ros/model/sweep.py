@@ -1,0 +1,132 @@
+"""Vectorised parameter sweeps behind the thesis's curves (Figs. 5.3.2, 7.5.1, 7.5.5, 7.5.6, 7.5.8)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .envelope import Envelope
+from .errors import RoughtracError
+from .iso8608 import check_class, CLASSES
+from .response import FrequencyBand
+from .road import PowerLawRoad, Road, SineRoad, SmoothRoad
+from .traction import OperatingPoint, predict
+from .tyre import Tyre
+
+KINDS = ("slip", "speed", "pressure", "roughness")
+THESIS_PRESSURES = (310.3e3, 137.9e3, 34.5e3)  # Pa, ch. 5
+# Geometric means of the Table 5.1 ranges (SPEC §6), n = 2 as the thesis's random roads.
+THESIS_ROADS = {"very-good": 2.5e-7, "average": 4.1e-6, "very-poor": 6.5e-5}
+AXIS = {
+    "slip": ("slip", "1", lambda k: np.linspace(0.005, 0.65, k)),  # G.3 loops 2..65 %; we start lower so stiff tyres show their optimum
+    "speed": ("speed", "m/s", lambda k: np.linspace(0.5, 15.0, k)),
+    "pressure": ("inflation pressure", "Pa", lambda k: np.linspace(30e3, 500e3, k)),
+    "roughness": ("roughness Go", "m³", lambda k: np.logspace(-7, -3, k)),
+}
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One line of a sweep: η_n (and η) over ``x`` at one pressure on one road."""
+
+    label: str
+    pressure: float
+    road: str
+    x: np.ndarray
+    eta_n: np.ndarray
+    eta: np.ndarray
+    dbp_mean: np.ndarray
+    dbp_std: np.ndarray
+
+    @property
+    def optimum(self) -> tuple[float, float] | None:
+        """(x, η_n) of an interior maximum, or None when the best point is an end of the range."""
+        i = int(np.argmax(self.eta_n))
+        if 0 < i < self.x.size - 1:
+            return float(self.x[i]), float(self.eta_n[i])
+        return None
+
+
+def parse_road(spec: str) -> Road:
+    """Road from a spec: ``smooth``, an ISO class ``A``..``H``, ``very-good|average|very-poor``,
+    ``GO:N`` (m³, 1) or ``sine:H:LAMBDA`` (amplitude and wavelength, m)."""
+    text = spec.strip()
+    low = text.lower()
+    if low == "smooth":
+        return SmoothRoad()
+    if low in THESIS_ROADS:
+        return PowerLawRoad(THESIS_ROADS[low], 2.0, label=low)
+    if len(text) == 1 and text.upper() in CLASSES:
+        return PowerLawRoad.from_class(check_class(text))
+    parts = low.split(":")
+    try:
+        if parts[0] == "sine" and len(parts) == 3:
+            return SineRoad(float(parts[1]), float(parts[2]))
+        if len(parts) == 2:
+            return PowerLawRoad(float(parts[0]), float(parts[1]), label=f"Go {float(parts[0]):g}, n {float(parts[1]):g}")
+    except ValueError:
+        pass
+    raise RoughtracError(
+        f"unknown road {spec!r}: use smooth, A..H, very-good, average, very-poor, GO:N or sine:H:LAMBDA"
+    )
+
+
+def road_label(road: Road) -> str:
+    """Human label of a road."""
+    if isinstance(road, PowerLawRoad) and not road.label:
+        return f"Go {road.go:g}, n {road.n:g}"
+    return road.label
+
+
+def sweep(
+    kind: str,
+    roads: list[Road],
+    pressures: list[float],
+    speed: float = 5.0,
+    slip: float = 0.2,
+    points: int = 64,
+    tyre: Tyre | None = None,
+    envelope: Envelope | None = None,
+    band: FrequencyBand | None = None,
+) -> list[Curve]:
+    """η_n curves over ``kind`` for every road × pressure, each road evaluated in one vectorised call."""
+    if kind not in KINDS:
+        raise RoughtracError(f"unknown sweep {kind!r}: expected one of {', '.join(KINDS)}")
+    if points < 3:
+        raise RoughtracError(f"a sweep needs at least 3 points, got {points}")
+    x = AXIS[kind][2](points)
+    p = np.asarray(pressures, dtype=float)[:, None]
+    curves: list[Curve] = []
+    if kind == "roughness":
+        roads = [PowerLawRoad(float(go), _slope(roads)) for go in x]
+        results = [predict(r, OperatingPoint(p[:, 0], speed, slip), tyre, envelope, band) for r in roads]
+        stack = {f: np.stack([getattr(r, f) for r in results], axis=-1) for f in ("eta_n", "eta", "dbp_mean", "dbp_std")}
+        label = f"n {_slope(roads):g}"
+        for i, pressure in enumerate(p[:, 0]):
+            curves.append(_curve(pressure, label, x, {f: v[i] for f, v in stack.items()}))
+        return curves
+    for road in roads:
+        if kind == "slip":
+            op = OperatingPoint(p, speed, x[None, :])
+        elif kind == "speed":
+            op = OperatingPoint(p, x[None, :], slip)
+        else:
+            op = OperatingPoint(x[None, :], speed, slip)
+        result = predict(road, op, tyre, envelope, band)
+        rows = range(1) if kind == "pressure" else range(p.shape[0])
+        for i in rows:
+            fields = {f: np.atleast_2d(getattr(result, f))[i] for f in ("eta_n", "eta", "dbp_mean", "dbp_std")}
+            pressure = float("nan") if kind == "pressure" else float(p[i, 0])
+            curves.append(_curve(pressure, road_label(road), x, fields))
+    return curves
+
+
+def _slope(roads: list[Road]) -> float:
+    slopes = {r.n for r in roads if isinstance(r, PowerLawRoad)}
+    return slopes.pop() if len(slopes) == 1 else 2.0
+
+
+def _curve(pressure: float, road: str, x: np.ndarray, fields: dict[str, np.ndarray]) -> Curve:
+    label = road if np.isnan(pressure) else f"{pressure / 1e3:g} kPa, {road}"
+    return Curve(label=label, pressure=float(pressure), road=road, x=x, **fields)

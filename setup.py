@@ -1,0 +1,39 @@
+"""ament_python build of roughtrac_ros; also a plain pip-installable package."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "roughtrac_ros"
+NODES = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator")
+ROS = ["ros-jazzy-rclpy", "ros-jazzy-common-interfaces", "ros-jazzy-rmw-fastrtps-cpp"]
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*", "benchmarks"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/msg_defs", glob("msg_defs/*.yaml") + glob("msg_defs/*.md")),
+    ],
+    python_requires=">=3.10",
+    install_requires=["setuptools", "numpy>=1.24", "scipy>=1.10", "matplotlib>=3.6"],
+    extras_require={
+        # ROS 2 Jazzy from PyPI wheels; an apt-installed ROS provides these instead.
+        "ros": ROS,
+        "bags": ["rosbags>=0.11"],
+        "test": ["pytest>=7", "hypothesis>=6", "ros-jazzy-domain-coordinator", "colcon-common-extensions"],
+    },
+    zip_safe=True,
+    maintainer="roughtrac developers",
+    maintainer_email="roughtrac@users.noreply.github.com",
+    description="Rough-terrain nominal tractive efficiency of a pneumatic tyre: model, CLI and ROS 2 nodes.",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": ["roughtrac = roughtrac_ros.cli:main"]
+        + [f"{node} = {PACKAGE}.nodes.{node}:main" for node in NODES],
+    },
+)
