@@ -19,7 +19,7 @@ setup(
         (f"share/{PACKAGE}/msg_defs", glob("msg_defs/*.yaml") + glob("msg_defs/*.md")),
     ],
     python_requires=">=3.10",
-    install_requires=["setuptools", "numpy>=1.24", "scipy>=1.10", "matplotlib>=3.6"],
+    install_requires=["setuptools", "numpy>=1.24", "scipy>=1.10", "matplotlib>=3.6", "pyyaml>=5"],
     extras_require={
         # ROS 2 Jazzy from PyPI wheels; an apt-installed ROS provides these instead.
         "ros": ROS,

@@ -364,19 +364,46 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_simulate)
 
-    for register in EXTRA_COMMANDS:
-        register(sub)
+    p = sub.add_parser("run", help="the four nodes in one process, printing live η_n (ROS args after --ros-args)")
+    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds (default: until SIGINT/SIGTERM)")
+    p.add_argument("--print-period", type=float, default=1.0, help="seconds between printed η_n lines (default 1)")
+    p.add_argument("--quiet", action="store_true", help="do not print η_n")
+    p.set_defaults(func=_lazy("roughtrac_ros.nodes.graph", "cmd_run"))
     return parser
 
 
-# Later subcommands (node graph, bags, …) register here so this module never imports ROS.
-EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
+def _lazy(module: str, name: str) -> Callable[[argparse.Namespace], int]:
+    """A command whose module (and so rclpy) is imported only when it runs."""
+
+    def call(args: argparse.Namespace) -> int:
+        import importlib
+
+        try:
+            target = importlib.import_module(module)
+        except ImportError as exc:
+            raise RoughtracError(f"this command needs the ROS 2 wheels (pip install 'roughtrac_ros[ros]'): {exc}") from exc
+        return getattr(target, name)(args)
+
+    return call
+
+
+def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """Split ``argv`` at ``--ros-args``: (ours, the ROS arguments from --ros-args on)."""
+    argv = list(argv)
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        return argv[:i], argv[i:]
+    return argv, []
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``roughtrac`` console script."""
     try:
-        args = build_parser().parse_args(argv)
+        ours, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
+        args = build_parser().parse_args(ours)
+        args.ros_args = ros_args
+        if ros_args and args.command != "run":
+            raise RoughtracError(f"--ros-args is only for 'roughtrac run', not {args.command!r}")
         return int(args.func(args) or 0)
     except RoughtracError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)

@@ -1,0 +1,64 @@
+# roughtrac frame layouts on std_msgs/Float64MultiArray — the one definition the codec
+# (roughtrac_ros/frames.py) reads. See msg_defs/README.md for the wire format.
+#
+# Every frame is:  data[0 : H]            the header block below (H = layout.data_offset)
+#                  data[H : H + rows*cols] a row-major table, rows × cols
+# layout.dim[0]: label "<axis name> [<unit>]" (or "fields" for a state vector), size rows, stride rows*cols
+# layout.dim[1]: label "<col name> [<unit>], …" naming every column, size cols, stride cols
+# (a state vector has one dim: label "<field> [<unit>], …", size = number of fields)
+format_version: 1
+
+header:
+  - {name: layout_id, unit: "1", doc: "which layout below (its id)"}
+  - {name: format_version, unit: "1", doc: "format_version above"}
+  - {name: stamp_sec, unit: s, doc: "source stamp of the profile window (carried unchanged to eta_n)"}
+  - {name: stamp_nanosec, unit: ns, doc: "source stamp, nanoseconds part"}
+  - {name: sequence, unit: "1", doc: "profile window sequence number (carried unchanged)"}
+  - {name: speed, unit: m/s, doc: "travel speed V the frame was computed at"}
+  - {name: inflation_pressure, unit: Pa, doc: "tyre pressure the frame was computed at (0 before the enveloping filter)"}
+  - {name: slip, unit: "1", doc: "wheel slip (NaN before the efficiency estimator)", nullable: true}
+  - {name: torque, unit: N m, doc: "drive torque; NaN = the torque-slip model", nullable: true}
+  - {name: road_go, unit: m^3, doc: "fitted Go of S = Go*Omega^-n (0 if none)"}
+  - {name: road_n, unit: "1", doc: "fitted slope n (0 if none)"}
+  - {name: gd_n0, unit: m^3, doc: "ISO 8608 Gd(0.1 c/m) (0 if none)"}
+  - {name: iso_class, unit: "1", doc: "ISO 8608 class, 0 = A ... 7 = H, -1 = not classified"}
+  - {name: profile_rms, unit: m, doc: "RMS height of the window (0 for an analytic road)"}
+  - {name: measured_low, unit: c/m, doc: "low edge of the measured band (0, 0 = analytic PSD)"}
+  - {name: measured_high, unit: c/m, doc: "high edge of the measured band"}
+  - {name: dominant_wavelength, unit: m, doc: "wavelength of a periodic component (0 = none)"}
+
+layouts:
+  profile_psd:
+    id: 1
+    topic: roughness/profile_psd
+    axis: {name: spatial_frequency, unit: c/m}
+    columns: [{name: psd_y1, unit: m^3}]
+    doc: "one-sided PSD of the road profile y1 on Omega_k = f_k/V of the band grid"
+  enveloped_psd:
+    id: 2
+    topic: roughness/enveloped_psd
+    axis: {name: spatial_frequency, unit: c/m}
+    columns: [{name: psd_y2, unit: m^3}]
+    doc: "|H_E|^2 * S_y1: the profile the tyre actually follows (eq. 3.2/3.6)"
+  response_psd:
+    id: 3
+    topic: roughness/response_psd
+    axis: {name: frequency, unit: Hz}
+    columns: [{name: psd_z, unit: m^2/Hz}]
+    doc: "S_z(f) of z = y2 - y3, the tyre's relative vertical displacement (eq. 4.33)"
+  traction_state:
+    id: 4
+    topic: traction/state
+    fields:
+      - {name: eta_n, unit: "1"}
+      - {name: eta, unit: "1"}
+      - {name: dbp_mean, unit: N}
+      - {name: dbp_std, unit: N}
+      - {name: zdot_ms, unit: m^2/s^2}
+      - {name: speed, unit: m/s}
+      - {name: slip, unit: "1"}
+      - {name: torque, unit: N m}
+      - {name: omega, unit: rad/s}
+      - {name: inflation_pressure, unit: Pa}
+      - {name: iso_class, unit: "1"}
+    doc: "predicted traction at the frame's operating point (eqs. 4.26, 4.35, 4.36, 5.8)"

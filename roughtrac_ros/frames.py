@@ -1,0 +1,268 @@
+"""The one codec of ``msg_defs/frames.yaml``: roughtrac frames ↔ std_msgs/Float64MultiArray.
+
+Encoding needs std_msgs; decoding accepts any object shaped like a Float64MultiArray (so bag
+readers and tests can feed it), and validates everything a frame claims before trusting it.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .model.errors import RoughtracError
+
+PACKAGE = "roughtrac_ros"
+NAN = float("nan")
+
+
+class FrameError(RoughtracError):
+    """A frame that does not match its layout; the message names what is wrong."""
+
+
+@dataclass(frozen=True)
+class Column:
+    """A named quantity and its unit."""
+
+    name: str
+    unit: str
+
+    @property
+    def label(self) -> str:
+        """``name [unit]`` as written in dim labels."""
+        return f"{self.name} [{self.unit}]"
+
+
+@dataclass(frozen=True)
+class Layout:
+    """One frame layout of msg_defs/frames.yaml."""
+
+    name: str
+    id: int
+    topic: str
+    axis: Column | None
+    columns: tuple[Column, ...]  # PSD columns (tables) or fields (state vectors)
+    doc: str = ""
+
+    @property
+    def is_table(self) -> bool:
+        """Tables have an axis; state vectors do not."""
+        return self.axis is not None
+
+
+@dataclass(frozen=True)
+class Definitions:
+    """The header block and every layout."""
+
+    format_version: int
+    header: tuple[str, ...]
+    nullable: frozenset[str]
+    layouts: dict[str, Layout] = field(default_factory=dict)
+
+
+def definitions_path() -> Path:
+    """Find msg_defs/frames.yaml: beside the sources, or in an install's share/roughtrac_ros."""
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        for candidate in (parent / "msg_defs" / "frames.yaml", parent / "share" / PACKAGE / "msg_defs" / "frames.yaml"):
+            if candidate.is_file():
+                return candidate
+    raise FileNotFoundError(f"msg_defs/frames.yaml not found near {here}; is {PACKAGE} installed with its data files?")
+
+
+@functools.lru_cache(maxsize=1)
+def definitions() -> Definitions:
+    """Parse msg_defs/frames.yaml once."""
+    import yaml
+
+    raw = yaml.safe_load(definitions_path().read_text())
+    header = tuple(h["name"] for h in raw["header"])
+    nullable = frozenset(h["name"] for h in raw["header"] if h.get("nullable"))
+    layouts = {}
+    for name, spec in raw["layouts"].items():
+        axis = Column(**spec["axis"]) if "axis" in spec else None
+        cols = tuple(Column(**c) for c in spec.get("columns", spec.get("fields", [])))
+        layouts[name] = Layout(name=name, id=int(spec["id"]), topic=spec["topic"], axis=axis, columns=cols, doc=spec.get("doc", ""))
+    return Definitions(format_version=int(raw["format_version"]), header=header, nullable=nullable, layouts=layouts)
+
+
+def layout(name: str) -> Layout:
+    """The layout called ``name``."""
+    defs = definitions()
+    if name not in defs.layouts:
+        raise FrameError(f"unknown frame layout {name!r}: expected one of {', '.join(defs.layouts)}")
+    return defs.layouts[name]
+
+
+@dataclass(frozen=True, eq=False)
+class Frame:
+    """A decoded frame: header values by name, and either a table (axis + columns) or a state vector."""
+
+    layout: str
+    header: dict[str, float]
+    axis: np.ndarray | None = None  # table axis
+    values: dict[str, np.ndarray | float] = field(default_factory=dict)  # column arrays or state fields
+
+    def with_header(self, **updates: float) -> dict[str, float]:
+        """This frame's header with some fields replaced (for the next stage)."""
+        unknown = set(updates) - set(self.header)
+        if unknown:
+            raise FrameError(f"unknown header fields {sorted(unknown)}")
+        return self.header | {k: float(v) for k, v in updates.items()}
+
+    @property
+    def stamp(self) -> tuple[int, int]:
+        """(sec, nanosec) of the source stamp."""
+        return int(self.header["stamp_sec"]), int(self.header["stamp_nanosec"])
+
+
+def new_header(**fields: float) -> dict[str, float]:
+    """A header with every field present: given values, NaN for nullable ones, else 0."""
+    defs = definitions()
+    unknown = set(fields) - set(defs.header)
+    if unknown:
+        raise FrameError(f"unknown header fields {sorted(unknown)}")
+    base = {name: (NAN if name in defs.nullable else 0.0) for name in defs.header}
+    base["iso_class"] = -1.0
+    return base | {k: float(v) for k, v in fields.items()}
+
+
+def table_frame(name: str, header: dict[str, float], axis: np.ndarray, **columns: np.ndarray) -> Frame:
+    """Build (and validate) a table frame of layout ``name``."""
+    lay = layout(name)
+    frame = Frame(layout=name, header=_stamped(header, lay), axis=np.asarray(axis, dtype=float),
+                  values={c.name: np.asarray(columns[c.name], dtype=float) for c in lay.columns})
+    _check(frame, lay)
+    return frame
+
+
+def state_frame(name: str, header: dict[str, float], **fields: float) -> Frame:
+    """Build (and validate) a state-vector frame of layout ``name``."""
+    lay = layout(name)
+    missing = [c.name for c in lay.columns if c.name not in fields]
+    if missing:
+        raise FrameError(f"{name} is missing fields {missing}")
+    frame = Frame(layout=name, header=_stamped(header, lay), values={c.name: float(fields[c.name]) for c in lay.columns})
+    _check(frame, lay)
+    return frame
+
+
+def _stamped(header: dict[str, float], lay: Layout) -> dict[str, float]:
+    """``header`` naming ``lay`` and this format version."""
+    return dict(header) | {"layout_id": float(lay.id), "format_version": float(definitions().format_version)}
+
+
+# ----------------------------------------------------------------------------- wire format
+def to_arrays(frame: Frame) -> tuple[list[tuple[str, int, int]], int, np.ndarray]:
+    """(dims as (label, size, stride), data_offset, data) of a frame."""
+    lay = layout(frame.layout)
+    defs = definitions()
+    head = np.array([frame.header[name] for name in defs.header], dtype=float)
+    head[0], head[1] = lay.id, defs.format_version
+    if lay.is_table:
+        cols = [frame.axis] + [frame.values[c.name] for c in lay.columns]
+        table = np.column_stack(cols)
+        rows, width = table.shape
+        dims = [(lay.axis.label, rows, rows * width), (", ".join([lay.axis.label] + [c.label for c in lay.columns]), width, width)]
+        body = table.ravel()
+    else:
+        body = np.array([frame.values[c.name] for c in lay.columns], dtype=float)
+        dims = [(", ".join(c.label for c in lay.columns), body.size, body.size)]
+    return dims, head.size, np.concatenate([head, body])
+
+
+def encode(frame: Frame) -> Any:
+    """A std_msgs/Float64MultiArray carrying ``frame``."""
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    dims, offset, data = to_arrays(frame)
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride) for label, size, stride in dims]
+    msg.layout.data_offset = offset
+    msg.data = data.tolist()
+    return msg
+
+
+def decode(msg: Any, name: str) -> Frame:
+    """Parse a Float64MultiArray-shaped ``msg`` as layout ``name``; raise FrameError naming the fault."""
+    lay = layout(name)
+    defs = definitions()
+    try:
+        dims = [(str(d.label), int(d.size), int(d.stride)) for d in msg.layout.dim]
+        offset = int(msg.layout.data_offset)
+        data = np.asarray(msg.data, dtype=float)
+    except (AttributeError, TypeError, ValueError) as exc:
+        raise FrameError(f"{name}: not a Float64MultiArray ({exc})") from exc
+    if data.ndim != 1:
+        raise FrameError(f"{name}: data must be a flat array")
+    if offset != len(defs.header):
+        raise FrameError(f"{name}: data_offset {offset} but the header block has {len(defs.header)} fields")
+    if data.size < offset:
+        raise FrameError(f"{name}: {data.size} values, fewer than the {offset}-value header")
+    head = data[:offset]
+    if head[0] != lay.id:
+        raise FrameError(f"{name}: layout_id {head[0]:g} is not {lay.id}")
+    if head[1] != defs.format_version:
+        raise FrameError(f"{name}: format_version {head[1]:g} is not {defs.format_version}")
+    header = dict(zip(defs.header, head.tolist()))
+    body = data[offset:]
+    if lay.is_table:
+        width = 1 + len(lay.columns)
+        expect_labels = (lay.axis.label, ", ".join([lay.axis.label] + [c.label for c in lay.columns]))
+        if len(dims) != 2:
+            raise FrameError(f"{name}: expected 2 dims, got {len(dims)}")
+        (l0, rows, s0), (l1, cols, s1) = dims
+        if (l0, l1) != expect_labels:
+            raise FrameError(f"{name}: dim labels {l0!r}, {l1!r} are not {expect_labels[0]!r}, {expect_labels[1]!r}")
+        if cols != width or s1 != width or s0 != rows * width:
+            raise FrameError(f"{name}: dims size/stride ({rows}, {s0}), ({cols}, {s1}) do not describe {width} columns")
+        if body.size != rows * width:
+            raise FrameError(f"{name}: dims say {rows}×{width} = {rows * width} values, data has {body.size}")
+        table = body.reshape(rows, width)
+        frame = Frame(layout=name, header=header, axis=table[:, 0].copy(),
+                      values={c.name: table[:, i + 1].copy() for i, c in enumerate(lay.columns)})
+    else:
+        expect = ", ".join(c.label for c in lay.columns)
+        if len(dims) != 1 or dims[0][0] != expect or dims[0][1] != len(lay.columns) or dims[0][2] != len(lay.columns):
+            raise FrameError(f"{name}: expected one dim {expect!r} of size {len(lay.columns)}")
+        if body.size != len(lay.columns):
+            raise FrameError(f"{name}: expected {len(lay.columns)} values after the header, got {body.size}")
+        frame = Frame(layout=name, header=header, values={c.name: float(v) for c, v in zip(lay.columns, body)})
+    _check(frame, lay)
+    return frame
+
+
+def _check(frame: Frame, lay: Layout) -> None:
+    defs = definitions()
+    for key, value in frame.header.items():
+        if not math.isfinite(value) and key not in defs.nullable:
+            raise FrameError(f"{lay.name}: header {key} is {value!r}, must be finite")
+    if frame.header["stamp_nanosec"] < 0 or frame.header["stamp_nanosec"] >= 1e9:
+        raise FrameError(f"{lay.name}: stamp_nanosec {frame.header['stamp_nanosec']:g} outside [0, 1e9)")
+    if not lay.is_table:
+        for c in lay.columns:
+            if not math.isfinite(frame.values[c.name]):
+                raise FrameError(f"{lay.name}: field {c.name} is not finite")
+        return
+    axis = frame.axis
+    if axis.ndim != 1 or axis.size < 2:
+        raise FrameError(f"{lay.name}: needs at least 2 rows, got {axis.size}")
+    if not np.all(np.isfinite(axis)):
+        raise FrameError(f"{lay.name}: {lay.axis.name} axis has a non-finite value")
+    if np.any(np.diff(axis) <= 0.0):
+        i = int(np.flatnonzero(np.diff(axis) <= 0.0)[0])
+        raise FrameError(f"{lay.name}: {lay.axis.name} axis not strictly increasing at row {i + 1}")
+    if axis[0] < 0.0:
+        raise FrameError(f"{lay.name}: {lay.axis.name} axis starts below 0")
+    for c in lay.columns:
+        col = frame.values[c.name]
+        if col.shape != axis.shape:
+            raise FrameError(f"{lay.name}: column {c.name} has {col.size} rows, axis {axis.size}")
+        if not np.all(np.isfinite(col)):
+            raise FrameError(f"{lay.name}: {c.name} has a non-finite value")
+        if np.any(col < 0.0):
+            raise FrameError(f"{lay.name}: {c.name} has a negative PSD value at row {int(np.flatnonzero(col < 0)[0])}")

@@ -1,0 +1,82 @@
+"""Live profile from a downward ranger: (time, height, speed) samples → distance grid → windows.
+
+The thesis measured profiles with an ultrasonic detector moving over the board (ch. 6); a
+vehicle's ranger does the same while it drives. Distance is the integral of the odometry speed
+between samples, heights are resampled onto a uniform distance grid, and overlapping windows of
+fixed length are handed out for a Welch PSD each. Pure numpy: the node only feeds it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import RoughtracError, in_range, positive
+
+
+@dataclass(frozen=True)
+class Window:
+    """Heights [m] on a uniform grid of spacing ``dx`` [m], stamped with its newest sample's time [s]."""
+
+    heights: np.ndarray
+    dx: float
+    stamp: float
+    speed: float  # mean speed over the window [m/s]
+
+
+class ProfileStream:
+    """Accumulates ranger samples and yields sliding windows of ``length`` metres."""
+
+    MAX_GAP = 0.5  # s without samples (or time running backwards) starts a fresh profile
+    MAX_GAP_STEPS = 20  # grid steps of distance between two samples beyond which we do not interpolate
+
+    def __init__(self, dx: float, length: float, overlap: float = 0.75) -> None:
+        positive("grid spacing dx", dx, "m")
+        positive("window length", length, "m")
+        in_range("window overlap", overlap, 0.0, 1.0)
+        if length / dx < 64:
+            raise RoughtracError(f"window of {length:g} m at dx {dx:g} m has fewer than 64 samples")
+        self.dx, self.length, self.overlap = float(dx), float(length), float(overlap)
+        self.resets = 0
+        self._clear()
+
+    def _clear(self) -> None:
+        self._t: list[float] = []
+        self._x: list[float] = []
+        self._h: list[float] = []
+        self._v: list[float] = []
+        self._next_end = self.length
+
+    def add(self, t: float, height: float, speed: float) -> Window | None:
+        """Take one sample (time [s], height [m], speed [m/s]); return a window when one completes."""
+        if self._t and (t <= self._t[-1] - 1e-9 or t - self._t[-1] > self.MAX_GAP):
+            self.resets += 1
+            self._clear()
+        x = self._x[-1] + max(speed, 0.0) * (t - self._t[-1]) if self._t else 0.0
+        if self._t and t - self._t[-1] <= 1e-12:
+            return None  # a repeated stamp carries no new distance
+        if self._t and x - self._x[-1] > self.MAX_GAP_STEPS * self.dx:
+            # lost readings: a straight line across the hole would look like a smooth road
+            self.resets += 1
+            self._clear()
+            x = 0.0
+        self._t.append(t)
+        self._x.append(x)
+        self._h.append(height)
+        self._v.append(speed)
+        if x < self._next_end:
+            return None
+        return self._cut(x)
+
+    def _cut(self, end: float) -> Window:
+        x = np.asarray(self._x)
+        start = end - self.length
+        grid = start + np.arange(int(round(self.length / self.dx))) * self.dx
+        heights = np.interp(grid, x, np.asarray(self._h))
+        window = Window(heights=heights, dx=self.dx, stamp=self._t[-1], speed=float(np.mean(self._v)))
+        self._next_end = end + self.length * (1.0 - self.overlap)
+        keep = int(np.searchsorted(x, self._next_end - self.length)) - 1  # keep one sample before the next start
+        if keep > 0:
+            del self._t[:keep], self._x[:keep], self._h[:keep], self._v[:keep]
+        return window

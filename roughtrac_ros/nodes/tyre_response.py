@@ -1,0 +1,65 @@
+"""tyre_response: ``roughness/enveloped_psd`` → |H_z/y2|²·S_y2(f) → ``roughness/response_psd``.
+
+Speed and pressure are the frame's own (set upstream), so each response matches its profile.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from std_msgs.msg import Float64MultiArray
+
+from .. import frames
+from ..pipeline import iso_letter, near_resonance, resonance_ratio, response_frame
+from .common import FRAME_QOS, OK, WARN, RateMeter, RoughtracNode, spin_main, topic
+from .params import COMMON, TYRE, tyre_from
+
+
+class TyreResponse(RoughtracNode):
+    """Passes the enveloped profile through the tyre's vertical dynamics."""
+
+    PARAMETERS = TYRE | COMMON
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("tyre_response", **kwargs)
+        self.frames_in, self.frames_out = RateMeter(), RateMeter()
+        self.last_header: dict[str, float] | None = None
+        self.pub = self.create_publisher(Float64MultiArray, topic("response_psd"), FRAME_QOS)
+        self.create_subscription(Float64MultiArray, topic("enveloped_psd"), self.guarded("enveloped_psd", self._on_frame), FRAME_QOS)
+
+    def build(self, values: dict[str, Any]) -> dict[str, Any]:
+        tyre = tyre_from(values)
+        tyre.at(values["inflation_pressure"])  # the laws must hold where the graph works
+        return {"tyre": tyre}
+
+    def _on_frame(self, msg: Float64MultiArray) -> None:
+        frame = frames.decode(msg, "enveloped_psd")
+        self.frames_in.tick()
+        self.pub.publish(frames.encode(response_frame(frame, self.tyre)))
+        self.last_header = frame.header
+        self.frames_out.tick()
+
+    def diagnostic_values(self) -> tuple[bytes, str, dict[str, Any]]:
+        values: dict[str, Any] = {"frames_in": self.frames_in.count, "frames_out": self.frames_out.count,
+                                  "frame_rate_hz": self.frames_in.rate}
+        if self.last_header is None:
+            return OK, "waiting for enveloped_psd", values
+        h = self.last_header
+        fn = float(self.tyre.at(h["inflation_pressure"]).natural_frequency)
+        ratio = resonance_ratio(h, self.tyre)
+        values |= {"natural_frequency_hz": fn, "speed_mps": h["speed"], "iso_class": iso_letter(h["iso_class"])}
+        if ratio is not None:
+            values["excitation_over_natural_frequency"] = ratio
+        if near_resonance(ratio):
+            return WARN, f"near vertical resonance: V/λ = {ratio * fn:.2f} Hz, f_n = {fn:.2f} Hz", values
+        return OK, f"f_n {fn:.2f} Hz", values
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``tyre_response``."""
+    return spin_main(TyreResponse, args if args is not None else sys.argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
