@@ -15,9 +15,12 @@ $(STAMP): setup.py setup.cfg package.xml
 	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[ros,bags,test]'
 	touch $@
 
+# The node graph (four nodes, one process) drives over the bundled class-D sample road and
+# prints the live η_n once a second; DURATION=0 runs until Ctrl-C.
+DURATION ?= 20
 run: $(STAMP)
-	$(BIN)/roughtrac predict
-	$(BIN)/roughtrac sweep slip --out out/sweep-slip
+	$(BIN)/roughtrac run $(if $(filter 0,$(DURATION)),,--duration $(DURATION)) --ros-args \
+	  --params-file config/roughtrac.yaml -p source:=file -p profile_file:=config/sample_road.npy -p publish_rate:=2.0
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q test

@@ -314,6 +314,29 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- profile
+def cmd_profile(args: argparse.Namespace) -> int:
+    from .model.profile import random_profile, sine_profile
+
+    road = _road(args)
+    if isinstance(road, SineRoad):
+        heights = sine_profile(args.length, args.dx, road.amplitude, road.wavelength)
+    elif isinstance(road, PowerLawRoad):
+        band = (max(1.0 / args.length, 0.005), 0.5 / args.dx)
+        heights = random_profile(args.length, args.dx, road.go, road.n, seed=args.seed, band=band)
+    else:
+        heights = np.zeros(int(round(args.length / args.dx)))
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    table = np.column_stack([np.arange(heights.size) * args.dx, heights])
+    if out.suffix.lower() == ".npy":
+        np.save(out, table)
+    else:
+        np.savetxt(out, table, delimiter=",", header="x_m,height_m", comments="", fmt="%.6g")
+    print(f"wrote {out}: {heights.size} heights over {heights.size * args.dx:g} m, {road_label(road)}")
+    return 0
+
+
 # --------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     """The full ``roughtrac`` argument parser."""
@@ -363,6 +386,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("profile", help="write a height profile (x, height) of a road as CSV or NPY")
+    p.add_argument("out", help="output file (.csv or .npy)")
+    road = p.add_argument_group("road (one of)").add_mutually_exclusive_group()
+    road.add_argument("--road", metavar="CLASS", help="ISO 8608 class A..H (geometric mean, n = 2)")
+    road.add_argument("--go", type=float, help="roughness Go [m³] (with --n)")
+    road.add_argument("--sine", type=float, nargs=2, metavar=("AMPLITUDE", "WAVELENGTH"), help="sine road h, λ [m]")
+    road.add_argument("--smooth", action="store_true")
+    p.add_argument("--n", type=float, default=2.0)
+    p.add_argument("--length", type=float, default=200.0, help="profile length [m] (default 200)")
+    p.add_argument("--dx", type=float, default=0.01, help="sample spacing [m] (default 0.01)")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_profile)
 
     p = sub.add_parser("run", help="the four nodes in one process, printing live η_n (ROS args after --ros-args)")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds (default: until SIGINT/SIGTERM)")
