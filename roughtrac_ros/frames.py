@@ -6,6 +6,7 @@ readers and tests can feed it), and validates everything a frame claims before t
 
 from __future__ import annotations
 
+import array
 import functools
 import math
 from dataclasses import dataclass, field
@@ -183,7 +184,7 @@ def encode(frame: Frame) -> Any:
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride) for label, size, stride in dims]
     msg.layout.data_offset = offset
-    msg.data = data.tolist()
+    msg.data = array.array("d", data.tobytes())  # the setter's fast path (a list is checked value by value)
     return msg
 
 

@@ -112,7 +112,7 @@ def enveloped_frame(frame: Frame, tyre: Tyre, envelope: Envelope, pressure: floa
 def response_frame(frame: Frame, tyre: Tyre) -> Frame:
     """Stage 3: S_z(f) = |H_z/y2|²·S_y2(f), f = VΩ, S(f) = S(Ω)/V (eqs. 2.3-2.4, 4.33)."""
     speed = float(positive("frame speed", frame.header["speed"], "m/s"))
-    state = tyre.at(positive("frame inflation pressure", frame.header["inflation_pressure"], "Pa"))
+    state = tyre.at(float(positive("frame inflation pressure", frame.header["inflation_pressure"], "Pa")))
     f = frame.axis * speed
     s_z = vertical_gain_sq(f, state.natural_frequency, state.damping_ratio) * frame.values["psd_y2"] / speed
     return table_frame("response_psd", dict(frame.header), f, psd_z=s_z)

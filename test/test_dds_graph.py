@@ -104,11 +104,23 @@ def test_namespaced_graphs_do_not_interfere(two_graphs):
     assert "/diagnostics" in topics
 
 
+def wait_for_nodes(namespace: str, names: tuple[str, ...], timeout: float = 30.0) -> bool:
+    """True once every node is visible on the graph (so its signal handlers are installed)."""
+    graph = Graph()
+    probe = Probe(graph.context, namespace="/observer")
+    graph.nodes.append(probe)
+    try:
+        return graph.spin_until(lambda: set(names) <= {n for n, ns in probe.get_node_names_and_namespaces() if ns == namespace}, timeout)
+    finally:
+        graph.close()
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_each_node_stops_cleanly(sig):
-    procs = [start_node(n, "/stop_test", {}) for n in NODES]
-    time.sleep(3.0)
-    assert all(p.poll() is None for p in procs), [p.stdout.read() for p in procs if p.poll() is not None]
+    namespace = f"/stop_test_{int(sig)}"
+    procs = [start_node(n, namespace, {}) for n in NODES]
+    assert wait_for_nodes(namespace, NODES), [p.stdout.read() for p in procs if p.poll() is not None]
+    assert all(p.poll() is None for p in procs)
     assert stop(procs, sig) == [0, 0, 0, 0]
 
 
@@ -117,7 +129,8 @@ def test_composed_graph_stops_cleanly_and_prints_eta_n(sig):
     proc = subprocess.Popen([sys.executable, "-m", "roughtrac_ros.cli", "run", "--ros-args", "-p", "road_go:=6.5e-5",
                              "-p", "inflation_pressure:=137900.0", "-p", "road_class:=''"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
+    assert wait_for_nodes("/", ("traction_monitor",) + NODES)
+    time.sleep(2.0)  # a couple of printed η_n lines
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=20)
     assert proc.returncode == 0, err

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -13,6 +14,10 @@ class RoughtracError(ValueError):
 
 def finite_array(name: str, value: Any) -> np.ndarray:
     """Return ``value`` as a float array, or raise naming ``name`` if any entry is not finite."""
+    if type(value) is float:  # the per-frame path: no array reductions for one number
+        if not math.isfinite(value):
+            raise RoughtracError(f"{name} must be finite, got {value!r}")
+        return np.asarray(value)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -25,7 +30,7 @@ def finite_array(name: str, value: Any) -> np.ndarray:
 def positive(name: str, value: Any, unit: str = "") -> np.ndarray:
     """Check ``value`` > 0 everywhere (units for the message only)."""
     arr = finite_array(name, value)
-    if np.any(arr <= 0.0):
+    if (value <= 0.0) if type(value) is float else np.any(arr <= 0.0):
         raise RoughtracError(f"{name} must be > 0{(' ' + unit) if unit else ''}, got {_show(value)}")
     return arr
 
@@ -33,8 +38,11 @@ def positive(name: str, value: Any, unit: str = "") -> np.ndarray:
 def in_range(name: str, value: Any, low: float, high: float, *, high_open: bool = True) -> np.ndarray:
     """Check ``low <= value < high`` (or ``<= high`` when ``high_open`` is False)."""
     arr = finite_array(name, value)
-    upper_bad = arr >= high if high_open else arr > high
-    if np.any(arr < low) or np.any(upper_bad):
+    if type(value) is float:
+        bad = value < low or (value >= high if high_open else value > high)
+    else:
+        bad = bool(np.any(arr < low) or np.any(arr >= high if high_open else arr > high))
+    if bad:
         bracket = ")" if high_open else "]"
         raise RoughtracError(f"{name} must be in [{low:g}, {high:g}{bracket}, got {_show(value)}")
     return arr

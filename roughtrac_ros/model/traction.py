@@ -180,7 +180,7 @@ def _finish(state: TyreState, op: OperatingPoint, terms) -> Prediction:
     shape = np.broadcast(mean, std, eta_n, state.pressure, speed, slip).shape
 
     def out(value: np.ndarray) -> float | np.ndarray:
-        return as_scalar(np.broadcast_to(value, shape))
+        return float(value) if shape == () else as_scalar(np.broadcast_to(value, shape))
 
     return Prediction(
         eta_n=out(eta_n),

@@ -8,6 +8,7 @@ another tyre.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -48,6 +49,8 @@ class Tyre:
 
     def at(self, pressure: float | np.ndarray) -> "TyreState":
         """Tyre properties at inflation pressure ``pressure`` [Pa] (scalar or array)."""
+        if isinstance(pressure, (float, int)) and not isinstance(pressure, bool):
+            return _scalar_state(self, float(pressure))  # the graph asks for the same few pressures per frame
         return tyre_state(self, pressure)
 
 
@@ -121,6 +124,15 @@ def tyre_state(tyre: Tyre, pressure: float | np.ndarray) -> TyreState:
         recovery=1.0 - np.exp(-tyre.recovery_constant * deflection / tyre.section_height),  # eq. 4.10 (Bekker)
         half_contact=0.5 * q * np.sqrt(load),  # eq. 4.18
     )
+
+
+@functools.lru_cache(maxsize=64)
+def _scalar_state(tyre: Tyre, pressure: float) -> TyreState:
+    state = tyre_state(tyre, pressure)
+    for value in vars(state).values():
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False  # shared between callers: nobody may change it
+    return state
 
 
 def _max(value: np.ndarray) -> float:

@@ -10,6 +10,7 @@ from typing import Any, Callable
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -28,6 +29,12 @@ RANGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=R
                        durability=DurabilityPolicy.VOLATILE)
 DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 WARN_EVERY = 5.0  # s between repeated warnings of the same kind
+# rclpy gives every publisher and subscription two QoS event handlers, and its executors walk
+# every handler on every wake-up: for a four-stage graph that was ~40 % of the CPU per frame.
+# We go without them: a peer with incompatible QoS is still warned on its own side, and our
+# sensor subscriptions are best effort, which every publisher matches.
+NO_PUB_EVENTS = PublisherEventCallbacks(use_default_callbacks=False)
+NO_SUB_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
@@ -109,7 +116,7 @@ class RoughtracNode(Node):
         self.add_on_set_parameters_callback(self._on_set)
         self.rejected: collections.Counter[str] = collections.Counter()
         self.last_rejection = ""
-        self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self._diagnostics = self.publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         self._diag_timer = self.create_timer(self.p["diagnostics_period"], self.publish_diagnostics)
 
     # ---------------------------------------------------------------- parameters
@@ -149,6 +156,15 @@ class RoughtracNode(Node):
         return SetParametersResult(successful=True)
 
     # ---------------------------------------------------------------- helpers
+    def publisher(self, msg_type: Any, name: str, qos: QoSProfile = FRAME_QOS) -> Any:
+        """A publisher without rclpy's per-entity QoS event handlers (see NO_PUB_EVENTS)."""
+        return self.create_publisher(msg_type, name, qos, event_callbacks=NO_PUB_EVENTS)
+
+    def subscription(self, msg_type: Any, name: str, callback: Callable[[Any], None], qos: QoSProfile = FRAME_QOS) -> Any:
+        """A guarded subscription (bad messages are counted, not fatal) without event handlers."""
+        what = name.rsplit("/", 1)[-1]  # counted as e.g. "profile_psd", "odom"
+        return self.create_subscription(msg_type, name, self.guarded(what, callback), qos, event_callbacks=NO_SUB_EVENTS)
+
     def now(self) -> float:
         """Node clock [s] (ROS time: follows /clock with use_sim_time)."""
         return self.get_clock().now().nanoseconds * 1e-9

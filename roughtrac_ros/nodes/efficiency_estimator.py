@@ -18,7 +18,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from .. import frames
 from ..model.errors import RoughtracError
 from ..pipeline import iso_letter, near_resonance, resonance_ratio, traction
-from .common import FRAME_QOS, OK, SENSOR_QOS, WARN, Latest, RateMeter, RoughtracNode, spin_main, topic
+from .common import OK, SENSOR_QOS, WARN, Latest, RateMeter, RoughtracNode, spin_main, topic
 from .params import COMMON, OPERATING, TYRE, tyre_from
 
 MAX_SLIP = 0.99
@@ -35,10 +35,10 @@ class EfficiencyEstimator(RoughtracNode):
         self.last: dict[str, Any] | None = None
         self.slip_clamped = 0
         self.wheel = Latest(self, "joint_states", "slip")
-        self.eta_pub = self.create_publisher(Float64, "traction/eta_n", FRAME_QOS)
-        self.state_pub = self.create_publisher(Float64MultiArray, topic("traction_state"), FRAME_QOS)
-        self.create_subscription(Float64MultiArray, topic("response_psd"), self.guarded("response_psd", self._on_frame), FRAME_QOS)
-        self.create_subscription(JointState, "joint_states", self.guarded("joint_states", self._on_joints), SENSOR_QOS)
+        self.eta_pub = self.publisher(Float64, "traction/eta_n")
+        self.state_pub = self.publisher(Float64MultiArray, topic("traction_state"))
+        self.subscription(Float64MultiArray, topic("response_psd"), self._on_frame)
+        self.subscription(JointState, "joint_states", self._on_joints, SENSOR_QOS)
 
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
         tyre = tyre_from(values)
@@ -77,8 +77,8 @@ class EfficiencyEstimator(RoughtracNode):
         self.frames_in.tick()
         slip, torque, source = self.operating_point(frame.header["speed"], frame.header["inflation_pressure"])
         pred, state = traction(frame, self.tyre, slip, torque)
-        self.eta_pub.publish(Float64(data=float(pred.eta_n)))
         self.state_pub.publish(frames.encode(state))
+        self.eta_pub.publish(Float64(data=float(pred.eta_n)))
         self.last = {"header": frame.header, "prediction": pred, "wheel_source": source}
 
     def diagnostic_values(self) -> tuple[bytes, str, dict[str, Any]]:

@@ -16,7 +16,7 @@ from std_msgs.msg import Float64MultiArray
 from .. import frames
 from ..model.errors import RoughtracError
 from ..pipeline import enveloped_frame, iso_letter
-from .common import FRAME_QOS, OK, SENSOR_QOS, WARN, Latest, RateMeter, RoughtracNode, spin_main, topic
+from .common import OK, SENSOR_QOS, WARN, Latest, RateMeter, RoughtracNode, spin_main, topic
 from .params import COMMON, ENVELOPE, TYRE, envelope_from, tyre_from
 
 
@@ -30,9 +30,9 @@ class EnvelopingFilter(RoughtracNode):
         self.frames_in, self.frames_out = RateMeter(), RateMeter()
         self.iso_class = -1
         self.pressure = Latest(self, "tyre_pressure", "inflation_pressure")
-        self.pub = self.create_publisher(Float64MultiArray, topic("enveloped_psd"), FRAME_QOS)
-        self.create_subscription(Float64MultiArray, topic("profile_psd"), self.guarded("profile_psd", self._on_frame), FRAME_QOS)
-        self.create_subscription(FluidPressure, "tyre_pressure", self.guarded("tyre_pressure", self._on_pressure), SENSOR_QOS)
+        self.pub = self.publisher(Float64MultiArray, topic("enveloped_psd"))
+        self.subscription(Float64MultiArray, topic("profile_psd"), self._on_frame)
+        self.subscription(FluidPressure, "tyre_pressure", self._on_pressure, SENSOR_QOS)
 
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
         tyre = tyre_from(values)

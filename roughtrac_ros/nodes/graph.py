@@ -8,7 +8,7 @@ import time
 from typing import Any, TextIO
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: F401 (type of _drain)
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
@@ -17,6 +17,7 @@ from ..model.errors import RoughtracError
 from ..pipeline import iso_letter
 from .common import FRAME_QOS, topic
 from .efficiency_estimator import EfficiencyEstimator
+from .executor import PoolExecutor
 from .enveloping_filter import EnvelopingFilter
 from .profile_publisher import ProfilePublisher
 from .tyre_response import TyreResponse
@@ -56,7 +57,7 @@ class TractionMonitor(Node):
 def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool = True, period: float = 1.0) -> int:
     """Spin the composed graph until SIGINT/SIGTERM or ``duration`` seconds; 0 on a clean stop."""
     rclpy.init(args=["roughtrac"] + ros_args)
-    executor = MultiThreadedExecutor(num_threads=4)
+    executor = PoolExecutor(num_threads=2)  # one per core: more threads only contend for the GIL
     nodes: list[Node] = []
     try:
         nodes = [cls() for cls in NODES]

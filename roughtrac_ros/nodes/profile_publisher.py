@@ -23,7 +23,7 @@ from ..model.profile import load_profile, random_profile, sine_profile
 from ..model.road import PowerLawRoad, Road, SineRoad, SmoothRoad
 from ..model.stream import ProfileStream
 from ..pipeline import RoadInfo, analytic_road_info, iso_letter, measured_road_info, profile_frame
-from .common import FRAME_QOS, OK, RANGE_QOS, SENSOR_QOS, WARN, Latest, RateMeter, RoughtracNode, spin_main, topic
+from .common import OK, RANGE_QOS, SENSOR_QOS, WARN, Latest, RateMeter, RoughtracNode, spin_main, topic
 from .params import BAND, COMMON, OPERATING, PROFILE, band_from
 
 SYNTHETIC_LENGTH = 2000.0  # m of generated profile for synthetic_mode 'profile' (looped)
@@ -53,10 +53,10 @@ class ProfilePublisher(RoughtracNode):
         super().__init__("profile_publisher", **kwargs)
         self.frames_out = RateMeter()
         self.ranges_in = RateMeter()
-        self.pub = self.create_publisher(Float64MultiArray, topic("profile_psd"), FRAME_QOS)
+        self.pub = self.publisher(Float64MultiArray, topic("profile_psd"))
         self.odom = Latest(self, "odom", "speed")
-        self.create_subscription(Odometry, "odom", self.guarded("odom", self._on_odom), SENSOR_QOS)
-        self.create_subscription(Range, "range", self.guarded("range", self._on_range), RANGE_QOS)
+        self.subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
+        self._range_sub = None
         self._restart_timer()
 
     # ---------------------------------------------------------------- configuration
@@ -97,11 +97,17 @@ class ProfilePublisher(RoughtracNode):
             self._restart_timer()
 
     def _restart_timer(self) -> None:
+        """Timer for synthetic/file sources, the ranger subscription for 'range' (only what is used)."""
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
         if self.p["source"] != "range":
             self._timer = self.create_timer(1.0 / self.p["publish_rate"], self._on_timer)
+            if self._range_sub is not None:
+                self.destroy_subscription(self._range_sub)
+                self._range_sub = None
+        elif self._range_sub is None:
+            self._range_sub = self.subscription(Range, "range", self._on_range, RANGE_QOS)
 
     # ---------------------------------------------------------------- inputs
     def _on_odom(self, msg: Odometry) -> None:
@@ -116,8 +122,6 @@ class ProfilePublisher(RoughtracNode):
         return self.odom.get()
 
     def _on_range(self, msg: Range) -> None:
-        if self.p["source"] != "range":
-            return
         self.ranges_in.tick()
         r = msg.range
         if not math.isfinite(r) or r < msg.min_range or r > msg.max_range:

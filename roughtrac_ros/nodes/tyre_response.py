@@ -12,7 +12,7 @@ from std_msgs.msg import Float64MultiArray
 
 from .. import frames
 from ..pipeline import iso_letter, near_resonance, resonance_ratio, response_frame
-from .common import FRAME_QOS, OK, WARN, RateMeter, RoughtracNode, spin_main, topic
+from .common import OK, WARN, RateMeter, RoughtracNode, spin_main, topic
 from .params import COMMON, TYRE, tyre_from
 
 
@@ -25,8 +25,8 @@ class TyreResponse(RoughtracNode):
         super().__init__("tyre_response", **kwargs)
         self.frames_in, self.frames_out = RateMeter(), RateMeter()
         self.last_header: dict[str, float] | None = None
-        self.pub = self.create_publisher(Float64MultiArray, topic("response_psd"), FRAME_QOS)
-        self.create_subscription(Float64MultiArray, topic("enveloped_psd"), self.guarded("enveloped_psd", self._on_frame), FRAME_QOS)
+        self.pub = self.publisher(Float64MultiArray, topic("response_psd"))
+        self.subscription(Float64MultiArray, topic("enveloped_psd"), self._on_frame)
 
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
         tyre = tyre_from(values)

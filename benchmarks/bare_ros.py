@@ -1,0 +1,133 @@
+"""Bare rclpy baselines for bench_graph.py: a four-hop relay, a do-nothing subscriber, a load generator.
+
+    python bare_ros.py relay-graph [--composed]     source → relay → relay → relay (publishes on hop3)
+    python bare_ros.py subscriber                   takes range, odom, joint_states and does nothing
+    python bare_ros.py load SECONDS                 1 kHz range + 50 Hz odom and joint_states
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState, Range
+from std_msgs.msg import Float64MultiArray
+
+FRAME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+RANGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
+SIZE = 17 + 2 * 200  # doubles in a roughtrac PSD frame at the default 200-bin band
+RATE = float(sys.argv[3]) if len(sys.argv) > 3 and sys.argv[1] == "relay-graph" else 100.0
+
+
+class Source(Node):
+    """Publishes a frame-sized array at RATE with the wall clock in data[2:4] (like a frame's stamp)."""
+
+    def __init__(self) -> None:
+        super().__init__("bare_source")
+        self.pub = self.create_publisher(Float64MultiArray, "hop0", FRAME_QOS)
+        self.seq = 0
+        self.create_timer(1.0 / RATE, self.tick)
+
+    def tick(self) -> None:
+        now = time.time_ns()
+        data = [0.0] * SIZE
+        data[2], data[3], data[4] = float(now // 1_000_000_000), float(now % 1_000_000_000), float(self.seq)
+        self.seq += 1
+        self.pub.publish(Float64MultiArray(data=data))
+
+
+class Relay(Node):
+    """Republishes what it takes, as a roughtrac stage would (decode → encode of a list)."""
+
+    def __init__(self, index: int) -> None:
+        super().__init__(f"bare_relay{index}")
+        self.pub = self.create_publisher(Float64MultiArray, f"hop{index}", FRAME_QOS)
+        self.create_subscription(Float64MultiArray, f"hop{index - 1}", lambda m: self.pub.publish(Float64MultiArray(data=list(m.data))), FRAME_QOS)
+
+
+class Subscriber(Node):
+    """Takes the live load and does nothing with it."""
+
+    def __init__(self) -> None:
+        super().__init__("bare_subscriber")
+        self.count = 0
+        self.create_subscription(Range, "range", self.take, RANGE_QOS)
+        self.create_subscription(Odometry, "odom", self.take, qos_profile_sensor_data)
+        self.create_subscription(JointState, "joint_states", self.take, qos_profile_sensor_data)
+
+    def take(self, msg) -> None:
+        self.count += 1
+
+
+class Load(Node):
+    """1 kHz Range (10 per 10 ms, stamps 1 ms apart) and 50 Hz Odometry and JointState."""
+
+    def __init__(self, speed: float = 5.0) -> None:
+        super().__init__("bare_load")
+        self.range = self.create_publisher(Range, "range", RANGE_QOS)
+        self.odom = self.create_publisher(Odometry, "odom", qos_profile_sensor_data)
+        self.joints = self.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
+        self.speed, self.k, self.sent = speed, 0, 0
+        self.t0 = time.time()
+        self.create_timer(0.01, self.tick)
+
+    def tick(self) -> None:
+        import math
+
+        base = self.t0 + self.k * 0.01
+        for i in range(10):
+            t = base + i * 1e-3
+            msg = Range(radiation_type=Range.ULTRASOUND, min_range=0.05, max_range=2.0,
+                        range=0.5 + 0.01 * math.sin(2 * math.pi * self.speed * t / 0.9))
+            msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int((t % 1) * 1e9)
+            self.range.publish(msg)
+            self.sent += 1
+        if self.k % 2 == 0:
+            odom = Odometry()
+            odom.twist.twist.linear.x = self.speed
+            self.odom.publish(odom)
+            self.joints.publish(JointState(name=["wheel"], velocity=[self.speed / 0.33], effort=[300.0]))
+        self.k += 1
+
+
+def main() -> int:
+    mode = sys.argv[1]
+    rclpy.init()
+    if mode == "relay-graph":
+        role = sys.argv[2]
+        if role.startswith("composed"):
+            nodes = [Source(), Relay(1), Relay(2), Relay(3)]
+            if role == "composed-stock":
+                executor = MultiThreadedExecutor(num_threads=2)  # rclpy's own, for comparison
+            else:
+                from roughtrac_ros.nodes.executor import PoolExecutor
+
+                executor = PoolExecutor(num_threads=2)  # what `roughtrac run` uses
+        else:
+            nodes = [{"source": Source, "relay1": lambda: Relay(1), "relay2": lambda: Relay(2), "relay3": lambda: Relay(3)}[role]()]
+            executor = SingleThreadedExecutor()
+    elif mode == "subscriber":
+        nodes, executor = [Subscriber()], SingleThreadedExecutor()
+    else:
+        nodes, executor = [Load()], SingleThreadedExecutor()
+    for node in nodes:
+        executor.add_node(node)
+    end = time.monotonic() + float(sys.argv[2]) if mode == "load" else None
+    try:
+        while rclpy.ok() and (end is None or time.monotonic() < end):
+            executor.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
