@@ -219,8 +219,8 @@ def test_range_and_odom_make_a_live_profile(graph):
     ref = predict(PowerLawRoad.from_class("D"), OperatingPoint(137.9e3, 5.0, 0.2))
     eta = np.array([s.values["eta_n"] for s in got])
     assert np.median(eta) == pytest.approx(ref.eta_n, abs=0.02)  # scatter of 20 m windows
-    assert nodes["ProfilePublisher"].dropped_readings >= 5  # NaN readings dropped, not heights
-    assert nodes["ProfilePublisher"]._stream.resets == 0  # and no reading lost on the way
+    assert nodes["ProfilePublisher"].stage.dropped_readings >= 5  # NaN readings dropped, not heights
+    assert nodes["ProfilePublisher"].stage.stream.resets == 0  # and no reading lost on the way
     assert all(s.values["speed"] == pytest.approx(5.0) for s in got)
 
 
@@ -268,7 +268,7 @@ def test_stale_inputs_fall_back_and_say_so(graph):
     probe.received["traction/state"].clear()
     wait_states(graph, probe, 2)
     assert states(probe)[-1].values["slip"] == 0.25
-    assert nodes["EfficiencyEstimator"].wheel.stale_events == 1
+    assert nodes["EfficiencyEstimator"].stage.wheel.stale_events == 1
 
 
 def test_bad_sensor_messages_are_rejected_not_fatal(graph):

@@ -64,40 +64,6 @@ class RateMeter:
         return (len(self._times) - 1) / max(self._times[-1] - self._times[0], 1e-9)
 
 
-class Latest:
-    """The newest value of an optional input, and whether it is fresh (node clock, sim time aware)."""
-
-    def __init__(self, node: "RoughtracNode", name: str, parameter: str) -> None:
-        self.node, self.name, self.parameter = node, name, parameter
-        self.value: Any = None
-        self.stamp: float | None = None
-        self.stale_events = 0
-        self._was_fresh = False
-
-    def update(self, value: Any) -> None:
-        """Take a new value, stamped with the node's clock now."""
-        self.value = value
-        self.stamp = self.node.now()
-
-    def get(self) -> tuple[Any, str]:
-        """(value, source): the input if fresh, else the parameter's value; logs each fall-back once."""
-        now = self.node.now()
-        timeout = self.node.p["stale_timeout"]
-        if self.stamp is not None and now < self.stamp:
-            self.stamp = now  # the clock jumped back (a replay loop): count the input as just received
-        fresh = self.stamp is not None and now - self.stamp <= timeout
-        if fresh:
-            self._was_fresh = True
-            return self.value, "topic"
-        if self._was_fresh:
-            self._was_fresh = False
-            self.stale_events += 1
-            self.node.get_logger().warn(
-                f"{self.name} is stale ({now - self.stamp:.2f} s > {timeout:g} s): using parameter {self.parameter}"
-            )
-        return self.node.p[self.parameter], ("stale" if self.stamp is not None else "parameter")
-
-
 class RoughtracNode(Node):
     """A node whose parameters come from a spec table and are validated before every set."""
 

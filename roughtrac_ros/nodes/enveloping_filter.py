@@ -1,12 +1,12 @@
 """enveloping_filter: ``roughness/profile_psd`` → |H_E|²·S_y1 → ``roughness/enveloped_psd``.
 
 Inflation pressure from ``tyre_pressure`` (sensor_msgs/FluidPressure, Pa) when fresh, else the
-``inflation_pressure`` parameter; the pressure used goes into the frame header.
+``inflation_pressure`` parameter; the pressure used goes into the frame header. The logic is
+roughtrac_ros.stages.EnvelopeStage.
 """
 
 from __future__ import annotations
 
-import math
 import sys
 from typing import Any
 
@@ -14,10 +14,10 @@ from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64MultiArray
 
 from .. import frames
-from ..model.errors import RoughtracError
-from ..pipeline import enveloped_frame, iso_letter
-from .common import OK, SENSOR_QOS, WARN, Latest, RateMeter, RoughtracNode, spin_main, topic
-from .params import COMMON, ENVELOPE, TYRE, envelope_from, tyre_from
+from ..pipeline import iso_letter
+from ..stages import EnvelopeStage, TyreConfig
+from .common import OK, SENSOR_QOS, WARN, RateMeter, RoughtracNode, spin_main, topic
+from .params import COMMON, ENVELOPE, TYRE
 
 
 class EnvelopingFilter(RoughtracNode):
@@ -26,44 +26,44 @@ class EnvelopingFilter(RoughtracNode):
     PARAMETERS = TYRE | ENVELOPE | COMMON
 
     def __init__(self, **kwargs: Any) -> None:
+        self.stage: EnvelopeStage | None = None
         super().__init__("enveloping_filter", **kwargs)
         self.frames_in, self.frames_out = RateMeter(), RateMeter()
-        self.iso_class = -1
-        self.pressure = Latest(self, "tyre_pressure", "inflation_pressure")
+        self.iso_class = -1.0
         self.pub = self.publisher(Float64MultiArray, topic("enveloped_psd"))
         self.subscription(Float64MultiArray, topic("profile_psd"), self._on_frame)
         self.subscription(FluidPressure, "tyre_pressure", self._on_pressure, SENSOR_QOS)
 
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
-        tyre = tyre_from(values)
-        tyre.at(values["inflation_pressure"])  # the laws must hold at the fallback pressure
-        return {"tyre": tyre, "envelope": envelope_from(values)}
+        return {"_config": TyreConfig.build(values)}
+
+    def configured(self) -> None:
+        if self.stage is None:
+            self.stage = EnvelopeStage(self._config, self.get_logger().warn)
+        else:
+            self.stage.apply(self._config)
 
     def _on_pressure(self, msg: FluidPressure) -> None:
-        p = msg.fluid_pressure
-        if not math.isfinite(p) or p <= 0.0:
-            raise RoughtracError(f"tyre_pressure {p} Pa is not a positive pressure")
-        self.tyre.at(p)
-        self.pressure.update(p)
+        self.stage.on_pressure(msg.fluid_pressure, self.now())
 
     def _on_frame(self, msg: Float64MultiArray) -> None:
         frame = frames.decode(msg, "profile_psd")
         self.frames_in.tick()
-        pressure, _ = self.pressure.get()
-        self.pub.publish(frames.encode(enveloped_frame(frame, self.tyre, self.envelope, pressure)))
+        self.pub.publish(frames.encode(self.stage.process(frame, self.now())))
         self.iso_class = frame.header["iso_class"]
         self.frames_out.tick()
 
     def diagnostic_values(self) -> tuple[bytes, str, dict[str, Any]]:
-        pressure, source = self.pressure.get()
-        state = self.tyre.at(pressure)
+        pressure, source = self.stage.current_pressure(self.now())
+        state = self.stage.config.tyre.at(float(pressure))
+        kind = self.stage.config.envelope.kind
         values = {"frames_in": self.frames_in.count, "frames_out": self.frames_out.count, "frame_rate_hz": self.frames_in.rate,
-                  "inflation_pressure_pa": pressure, "pressure_source": source, "pressure_stale_events": self.pressure.stale_events,
-                  "envelope": self.envelope.kind, "contact_length_m": float(2 * state.half_contact),
-                  "iso_class": iso_letter(self.iso_class)}
+                  "inflation_pressure_pa": pressure, "pressure_source": source,
+                  "pressure_stale_events": self.stage.pressure.stale_events, "envelope": kind,
+                  "contact_length_m": float(2 * state.half_contact), "iso_class": iso_letter(self.iso_class)}
         if source == "stale":
             return WARN, "tyre_pressure stale: using parameter inflation_pressure", values
-        return OK, f"enveloping ({self.envelope.kind}) at {pressure / 1e3:.1f} kPa", values
+        return OK, f"enveloping ({kind}) at {pressure / 1e3:.1f} kPa", values
 
 
 def main(args: list[str] | None = None) -> int:

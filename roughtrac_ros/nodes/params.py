@@ -8,10 +8,7 @@ from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
-from ..model.envelope import Envelope
 from ..model.iso8608 import CLASSES
-from ..model.response import FrequencyBand
-from ..model.tyre import Tyre
 
 
 @dataclass(frozen=True)
@@ -92,24 +89,3 @@ PROFILE = {
     "fit_low": Spec(0.0, "low edge of the Go, n fit band [c/m]; 0 = automatic", 0.0, 100.0),
     "fit_high": Spec(0.0, "high edge of the Go, n fit band [c/m]; 0 = automatic", 0.0, 1000.0),
 }
-
-
-def tyre_from(values: dict[str, Any]) -> Tyre:
-    """The Tyre the parameters describe (0 overrides keep the laws)."""
-    law = lambda v: v if v and v > 0.0 else None  # noqa: E731 - 0 means "use the law"
-    return Tyre(
-        mass=values["tyre_mass"], outer_radius=values["tyre_radius"], section_height=values["tyre_section_height"],
-        recovery_constant=values["tyre_recovery_constant"], stiffness=law(values["tyre_stiffness"]),
-        damping_ratio=law(values["tyre_damping_ratio"]), contact_coefficient=law(values["tyre_contact_coefficient"]),
-    )
-
-
-def envelope_from(values: dict[str, Any]) -> Envelope:
-    """The Envelope the parameters describe."""
-    law = lambda v: v if v and v > 0.0 else None  # noqa: E731
-    return Envelope(values["envelope"], a=law(values["envelope_a"]), b=law(values["envelope_b"]))
-
-
-def band_from(values: dict[str, Any]) -> FrequencyBand:
-    """The FrequencyBand the parameters describe."""
-    return FrequencyBand(values["band_low"], values["band_high"], int(values["band_bins"]))

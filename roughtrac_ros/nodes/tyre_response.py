@@ -1,6 +1,7 @@
 """tyre_response: ``roughness/enveloped_psd`` → |H_z/y2|²·S_y2(f) → ``roughness/response_psd``.
 
 Speed and pressure are the frame's own (set upstream), so each response matches its profile.
+The logic is roughtrac_ros.stages.ResponseStage.
 """
 
 from __future__ import annotations
@@ -11,9 +12,10 @@ from typing import Any
 from std_msgs.msg import Float64MultiArray
 
 from .. import frames
-from ..pipeline import iso_letter, near_resonance, resonance_ratio, response_frame
+from ..pipeline import iso_letter, near_resonance, resonance_ratio
+from ..stages import ResponseStage, TyreConfig
 from .common import OK, WARN, RateMeter, RoughtracNode, spin_main, topic
-from .params import COMMON, TYRE, tyre_from
+from .params import COMMON, TYRE
 
 
 class TyreResponse(RoughtracNode):
@@ -22,6 +24,7 @@ class TyreResponse(RoughtracNode):
     PARAMETERS = TYRE | COMMON
 
     def __init__(self, **kwargs: Any) -> None:
+        self.stage: ResponseStage | None = None
         super().__init__("tyre_response", **kwargs)
         self.frames_in, self.frames_out = RateMeter(), RateMeter()
         self.last_header: dict[str, float] | None = None
@@ -29,14 +32,18 @@ class TyreResponse(RoughtracNode):
         self.subscription(Float64MultiArray, topic("enveloped_psd"), self._on_frame)
 
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
-        tyre = tyre_from(values)
-        tyre.at(values["inflation_pressure"])  # the laws must hold where the graph works
-        return {"tyre": tyre}
+        return {"_config": TyreConfig.build(values)}
+
+    def configured(self) -> None:
+        if self.stage is None:
+            self.stage = ResponseStage(self._config)
+        else:
+            self.stage.apply(self._config)
 
     def _on_frame(self, msg: Float64MultiArray) -> None:
         frame = frames.decode(msg, "enveloped_psd")
         self.frames_in.tick()
-        self.pub.publish(frames.encode(response_frame(frame, self.tyre)))
+        self.pub.publish(frames.encode(self.stage.process(frame)))
         self.last_header = frame.header
         self.frames_out.tick()
 
@@ -45,9 +52,9 @@ class TyreResponse(RoughtracNode):
                                   "frame_rate_hz": self.frames_in.rate}
         if self.last_header is None:
             return OK, "waiting for enveloped_psd", values
-        h = self.last_header
-        fn = float(self.tyre.at(h["inflation_pressure"]).natural_frequency)
-        ratio = resonance_ratio(h, self.tyre)
+        h, tyre = self.last_header, self.stage.config.tyre
+        fn = float(tyre.at(float(h["inflation_pressure"])).natural_frequency)
+        ratio = resonance_ratio(h, tyre)
         values |= {"natural_frequency_hz": fn, "speed_mps": h["speed"], "iso_class": iso_letter(h["iso_class"])}
         if ratio is not None:
             values["excitation_over_natural_frequency"] = ratio

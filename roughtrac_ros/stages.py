@@ -1,0 +1,306 @@
+"""The four nodes' logic without ROS: each stage keeps its state (input freshness, the ranger's
+window stream, sequence numbers) and turns inputs into frames. The rclpy nodes are adapters
+around these, and the offline replay chains them directly, so both run the same code.
+
+Times are seconds on the caller's clock: the node's (ROS time, sim time on replay) or a bag's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from .frames import Frame
+from .model.envelope import Envelope
+from .model.errors import RoughtracError
+from .model.iso8608 import check_class
+from .model.profile import load_profile, random_profile, sine_profile
+from .model.response import FrequencyBand
+from .model.road import PowerLawRoad, Road, SineRoad, SmoothRoad
+from .model.stream import ProfileStream
+from .model.traction import Prediction
+from .model.tyre import Tyre
+from .pipeline import RoadInfo, analytic_road_info, enveloped_frame, measured_road_info, profile_frame, response_frame, traction
+
+SYNTHETIC_LENGTH = 2000.0  # m of generated profile for synthetic_mode 'profile' (looped)
+MAX_SLIP = 0.99
+Warn = Callable[[str], None]
+
+
+def _law(value: float) -> float | None:
+    return value if value and value > 0.0 else None  # 0 means "use the law / table"
+
+
+def tyre_from(values: dict[str, Any]) -> Tyre:
+    """The Tyre the parameters describe (0 overrides keep the laws)."""
+    return Tyre(
+        mass=values["tyre_mass"], outer_radius=values["tyre_radius"], section_height=values["tyre_section_height"],
+        recovery_constant=values["tyre_recovery_constant"], stiffness=_law(values["tyre_stiffness"]),
+        damping_ratio=_law(values["tyre_damping_ratio"]), contact_coefficient=_law(values["tyre_contact_coefficient"]),
+    )
+
+
+def envelope_from(values: dict[str, Any]) -> Envelope:
+    """The Envelope the parameters describe."""
+    return Envelope(values["envelope"], a=_law(values["envelope_a"]), b=_law(values["envelope_b"]))
+
+
+def band_from(values: dict[str, Any]) -> FrequencyBand:
+    """The FrequencyBand the parameters describe."""
+    return FrequencyBand(values["band_low"], values["band_high"], int(values["band_bins"]))
+
+
+def road_from(values: dict[str, Any]) -> Road:
+    """The synthetic road the parameters describe."""
+    if values["sine_amplitude"] > 0.0:
+        return SineRoad(values["sine_amplitude"], values["sine_wavelength"])
+    if values["road_class"] == "smooth":
+        return SmoothRoad()
+    if values["road_class"]:
+        return PowerLawRoad.from_class(check_class(values["road_class"]))
+    return PowerLawRoad(values["road_go"], values["road_n"])
+
+
+class Freshness:
+    """The newest value of an optional input and whether it is younger than a timeout."""
+
+    def __init__(self, name: str, parameter: str, warn: Warn) -> None:
+        self.name, self.parameter, self.warn = name, parameter, warn
+        self.value: Any = None
+        self.stamp: float | None = None
+        self.stale_events = 0
+        self._was_fresh = False
+
+    def update(self, value: Any, now: float) -> None:
+        """Take a value received at ``now`` [s]."""
+        self.value, self.stamp = value, now
+
+    def get(self, now: float, timeout: float, fallback: Any) -> tuple[Any, str]:
+        """(value, source): source is 'topic' when fresh, else 'stale' or 'parameter' (never received)."""
+        if self.stamp is not None and now < self.stamp:
+            self.stamp = now  # the clock jumped back (a replay loop): treat the input as just received
+        if self.stamp is not None and now - self.stamp <= timeout:
+            self._was_fresh = True
+            return self.value, "topic"
+        if self._was_fresh:
+            self._was_fresh = False
+            self.stale_events += 1
+            self.warn(f"{self.name} is stale ({now - self.stamp:.2f} s > {timeout:g} s): using parameter {self.parameter}")
+        return fallback, ("stale" if self.stamp is not None else "parameter")
+
+
+@dataclass(frozen=True)
+class ProfileConfig:
+    """What the profile stage needs from its parameters (built and validated in one go)."""
+
+    values: dict
+    band: FrequencyBand
+    road_info: RoadInfo | None
+    profile: tuple[np.ndarray, float] | None
+    fit_band: tuple[float, float] | None
+
+    @classmethod
+    def build(cls, values: dict[str, Any]) -> "ProfileConfig":
+        band = band_from(values)
+        ProfileStream(values["grid_dx"], values["window_length"], values["window_overlap"])  # validates
+        fit_band = (values["fit_low"], values["fit_high"]) if 0 < values["fit_low"] < values["fit_high"] else None
+        road_info, profile = None, None
+        if values["source"] == "synthetic":
+            road = road_from(values)
+            road_info = analytic_road_info(road)
+            if values["synthetic_mode"] == "profile":
+                profile = _generate(road, values)
+        elif values["source"] == "file":
+            if not values["profile_file"]:
+                raise RoughtracError("source 'file' needs profile_file")
+            heights, dx = load_profile(values["profile_file"], values["profile_dx"] or None)
+            if heights.size * dx < values["window_length"]:
+                raise RoughtracError(f"profile_file is {heights.size * dx:g} m, shorter than window_length {values['window_length']:g} m")
+            profile = (heights, dx)
+        return cls(values=dict(values), band=band, road_info=road_info, profile=profile, fit_band=fit_band)
+
+
+def _generate(road: Road, values: dict[str, Any]) -> tuple[np.ndarray, float]:
+    dx = values["grid_dx"]
+    if isinstance(road, PowerLawRoad):
+        return random_profile(SYNTHETIC_LENGTH, dx, road.go, road.n, seed=values["seed"], band=(0.01, 0.5 / dx)), dx
+    if isinstance(road, SineRoad):
+        return sine_profile(SYNTHETIC_LENGTH, dx, road.amplitude, road.wavelength), dx
+    return np.zeros(int(SYNTHETIC_LENGTH / dx)), dx
+
+
+class ProfileStage:
+    """profile_publisher's logic: road windows → profile PSD frames."""
+
+    def __init__(self, config: ProfileConfig, warn: Warn = lambda _: None) -> None:
+        self.odom = Freshness("odom", "speed", warn)
+        self.sequence = 0
+        self.dropped_readings = 0
+        self.info: RoadInfo | None = None
+        self.apply(config)
+
+    def apply(self, config: ProfileConfig) -> None:
+        """Adopt new parameters; the stream restarts only if its geometry changed."""
+        old = getattr(self, "config", None)
+        geometry = ("grid_dx", "window_length", "window_overlap")
+        if old is None or any(old.values[k] != config.values[k] for k in geometry):
+            self.stream = ProfileStream(config.values["grid_dx"], config.values["window_length"], config.values["window_overlap"])
+        self.config = config
+        self.cursor = 0.0
+
+    def on_odom(self, speed: float, now: float) -> None:
+        """Odometry speed [m/s] received at ``now``."""
+        if not math.isfinite(speed):
+            raise RoughtracError(f"odom speed is {speed}")
+        self.odom.update(abs(speed), now)
+
+    def speed(self, now: float) -> tuple[float, str]:
+        """Speed [m/s] from odom if fresh, else the parameter."""
+        v = self.config.values
+        return self.odom.get(now, v["stale_timeout"], v["speed"])
+
+    def on_range(self, stamp: float, value: float, low: float, high: float, now: float) -> Frame | None:
+        """One ranger reading (stamp [s], range [m], sensor limits [m]); a frame when a window completes."""
+        if not math.isfinite(value) or value < low or value > high:
+            self.dropped_readings += 1  # outside the sensor's range: not a height
+            return None
+        speed, _ = self.speed(now)
+        window = self.stream.add(stamp, -value, speed)  # a downward ranger: farther ground is lower
+        if window is None:
+            return None
+        info = measured_road_info(window.heights, window.dx, self.config.fit_band)
+        sec = math.floor(stamp)
+        return self._frame(info, window.speed, (int(sec), int(round((stamp - sec) * 1e9)) % 1_000_000_000))
+
+    def on_tick(self, stamp: tuple[int, int], now: float) -> Frame:
+        """A timer tick of the synthetic or file source."""
+        speed, _ = self.speed(now)
+        cfg = self.config
+        if cfg.profile is None:
+            info = cfg.road_info
+        else:
+            heights, dx = cfg.profile
+            count = int(round(cfg.values["window_length"] / dx))
+            start = int(self.cursor / dx) % heights.size
+            idx = (start + np.arange(count)) % heights.size
+            self.cursor += speed / cfg.values["publish_rate"]  # drive on by one tick's distance
+            info = measured_road_info(heights[idx], dx, cfg.fit_band)
+        return self._frame(info, speed, stamp)
+
+    def _frame(self, info: RoadInfo, speed: float, stamp: tuple[int, int]) -> Frame:
+        frame = profile_frame(info, speed, self.config.band, stamp, self.sequence)
+        self.info = info
+        self.sequence += 1
+        return frame
+
+
+@dataclass(frozen=True)
+class TyreConfig:
+    """Tyre (and envelope) the parameters describe, checked at the fallback pressure."""
+
+    values: dict
+    tyre: Tyre
+    envelope: Envelope
+
+    @classmethod
+    def build(cls, values: dict[str, Any]) -> "TyreConfig":
+        tyre = tyre_from(values)
+        tyre.at(float(values["inflation_pressure"]))  # the laws must hold where the graph works
+        envelope = envelope_from(values) if "envelope" in values else Envelope()
+        return cls(values=dict(values), tyre=tyre, envelope=envelope)
+
+
+class EnvelopeStage:
+    """enveloping_filter's logic: profile PSD → enveloped PSD at the tyre pressure."""
+
+    def __init__(self, config: TyreConfig, warn: Warn = lambda _: None) -> None:
+        self.config = config
+        self.pressure = Freshness("tyre_pressure", "inflation_pressure", warn)
+
+    def apply(self, config: TyreConfig) -> None:
+        """Adopt new parameters."""
+        self.config = config
+
+    def on_pressure(self, pressure: float, now: float) -> None:
+        """A tyre pressure reading [Pa]."""
+        if not math.isfinite(pressure) or pressure <= 0.0:
+            raise RoughtracError(f"tyre_pressure {pressure} Pa is not a positive pressure")
+        self.config.tyre.at(float(pressure))
+        self.pressure.update(float(pressure), now)
+
+    def current_pressure(self, now: float) -> tuple[float, str]:
+        """Pressure [Pa] from tyre_pressure if fresh, else the parameter."""
+        v = self.config.values
+        return self.pressure.get(now, v["stale_timeout"], v["inflation_pressure"])
+
+    def process(self, frame: Frame, now: float) -> Frame:
+        """Envelope one profile frame."""
+        pressure, _ = self.current_pressure(now)
+        return enveloped_frame(frame, self.config.tyre, self.config.envelope, pressure)
+
+
+class ResponseStage:
+    """tyre_response's logic: enveloped PSD → response PSD."""
+
+    def __init__(self, config: TyreConfig) -> None:
+        self.config = config
+
+    def apply(self, config: TyreConfig) -> None:
+        """Adopt new parameters."""
+        self.config = config
+
+    def process(self, frame: Frame) -> Frame:
+        """Pass one frame through the vertical dynamics."""
+        return response_frame(frame, self.config.tyre)
+
+
+class EfficiencyStage:
+    """efficiency_estimator's logic: response PSD + wheel → prediction and traction/state."""
+
+    def __init__(self, config: TyreConfig, warn: Warn = lambda _: None) -> None:
+        self.config = config
+        self.wheel = Freshness("joint_states", "slip", warn)
+        self.slip_clamped = 0
+        self.last: dict[str, Any] | None = None
+
+    def apply(self, config: TyreConfig) -> None:
+        """Adopt new parameters."""
+        self.config = config
+
+    def on_joints(self, names: list[str], velocity: list[float], effort: list[float], now: float) -> None:
+        """A joint_states message: the wheel joint's velocity [rad/s] and effort [N·m]."""
+        name = self.config.values["wheel_joint"]
+        if name not in names:
+            return  # another joint's message: not ours to judge
+        i = list(names).index(name)
+        omega = velocity[i] if i < len(velocity) else float("nan")
+        torque = effort[i] if i < len(effort) else float("nan")
+        if not math.isfinite(omega):
+            raise RoughtracError(f"joint {name} has no finite velocity")
+        self.wheel.update((abs(omega), torque if math.isfinite(torque) and torque > 0.0 else None), now)
+
+    def operating_point(self, speed: float, pressure: float, now: float) -> tuple[float, float | None, str]:
+        """(slip, torque or None, source) at the frame's speed [m/s] and pressure [Pa]."""
+        v = self.config.values
+        wheel, source = self.wheel.get(now, v["stale_timeout"], None)
+        if source != "topic":
+            return v["slip"], (v["torque"] if v["torque"] > 0.0 else None), source
+        omega, torque = wheel
+        if omega <= 0.0:
+            raise RoughtracError("wheel at rest: no slip defined")
+        rolling = float(self.config.tyre.at(float(pressure)).rolling_radius)
+        slip = 1.0 - speed / (rolling * omega)  # eq. 4.5
+        if not 0.0 <= slip <= MAX_SLIP:
+            self.slip_clamped += 1
+            slip = min(max(slip, 0.0), MAX_SLIP)
+        return slip, torque, source
+
+    def process(self, frame: Frame, now: float) -> tuple[Prediction, Frame]:
+        """Traction of one response frame."""
+        slip, torque, source = self.operating_point(frame.header["speed"], frame.header["inflation_pressure"], now)
+        pred, state = traction(frame, self.config.tyre, slip, torque)
+        self.last = {"header": frame.header, "prediction": pred, "wheel_source": source}
+        return pred, state
