@@ -337,6 +337,45 @@ def cmd_profile(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- replay
+def replay_values(args: argparse.Namespace) -> dict:
+    """Parameters for a replay: defaults, then the params file, then -p assignments."""
+    from .parameters import defaults, load_params_file, parse_assignment
+
+    values = defaults()
+    if args.params_file:
+        values |= load_params_file(args.params_file)
+    for text in args.param:
+        name, value = parse_assignment(text)
+        values[name] = value
+    return values
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    if args.live:
+        return _lazy("roughtrac_ros.cli_ros", "cmd_replay_live")(args)
+    from .bag.replay import replay_offline
+
+    values = replay_values(args)
+    out = None if args.no_output else Path(args.out or f"{Path(args.bag).name.rstrip('/')}-roughtrac")
+    result = replay_offline(args.bag, out, values, progress=False if args.no_progress else None, overwrite=args.overwrite)
+    s = result.summary()
+    if args.json:
+        print(json.dumps(s, indent=2))
+        return 0
+    if not s["windows"]:
+        print(f"{args.bag}: no profile window completed ({s['messages']} messages)")
+        return 0
+    print(f"{args.bag}: {s['windows']} windows over {s['bag_seconds']:.1f} s of bag, road class {s['road_class']} "
+          f"({', '.join(f'{k} {v}' for k, v in sorted(s['classes'].items()))})")
+    print(f"  η_n mean {s['eta_n_mean']:.4f}, range {s['eta_n_min']:.4f}..{s['eta_n_max']:.4f}")
+    print(f"  {s['messages']} messages in {s['wall_seconds']:.2f} s: {s['real_time_factor']:.0f}× real time"
+          + (f"; dropped: {s['rejected']}" if s["rejected"] else "") + f"; out-of-range readings {s['out_of_range_readings']}")
+    if "output" in s:
+        print(f"  wrote {s['output']}")
+    return 0
+
+
 # --------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     """The full ``roughtrac`` argument parser."""
@@ -400,6 +439,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_profile)
 
+    p = sub.add_parser("replay", help="run the graph's chain over a bag (offline), or publish it over DDS (--live)")
+    p.add_argument("bag", help="rosbag2 bag (directory, .mcap or .db3)")
+    p.add_argument("-o", "--out", help="output bag (MCAP) of PSD frames and traction estimates (default: BAG-roughtrac)")
+    p.add_argument("--no-output", action="store_true", help="write no output bag, print the summary only")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing output bag")
+    p.add_argument("--params-file", help="ROS 2 parameter YAML, as the nodes take it")
+    p.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE", help="set a parameter (repeatable)")
+    p.add_argument("--live", action="store_true", help="publish the bag over DDS with /clock, for the node graph on use_sim_time")
+    p.add_argument("--rate", type=float, default=1.0, help="with --live: speed factor over recorded time (default 1)")
+    p.add_argument("--loop", action="store_true", help="with --live: start again at the end")
+    p.add_argument("--wait", type=float, default=3.0, help="with --live: seconds to wait for a subscriber (default 3)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("record", help="subscribe to topics and write a rosbag2 (MCAP) bag until SIGINT")
+    p.add_argument("topics", nargs="+", help="topics to record")
+    p.add_argument("-o", "--out", required=True, help="output bag")
+    p.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
+    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    p.add_argument("--wait", type=float, default=5.0, help="seconds to wait for the topics to appear (default 5)")
+    p.add_argument("--overwrite", action="store_true")
+    p.set_defaults(func=_lazy("roughtrac_ros.cli_ros", "cmd_record"))
+
     p = sub.add_parser("run", help="the four nodes in one process, printing live η_n (ROS args after --ros-args)")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds (default: until SIGINT/SIGTERM)")
     p.add_argument("--print-period", type=float, default=1.0, help="seconds between printed η_n lines (default 1)")
@@ -438,8 +501,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         ours, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
         args = build_parser().parse_args(ours)
         args.ros_args = ros_args
-        if ros_args and args.command != "run":
-            raise RoughtracError(f"--ros-args is only for 'roughtrac run', not {args.command!r}")
+        if ros_args and args.command not in ("run", "record") and not getattr(args, "live", False):
+            raise RoughtracError(f"--ros-args is for run, record and replay --live, not {args.command!r}")
         return int(args.func(args) or 0)
     except RoughtracError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)

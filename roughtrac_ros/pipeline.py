@@ -26,9 +26,13 @@ from .model.tyre import Tyre
 RESONANCE_BAND = 0.15  # |V/λ − f_n| / f_n inside which we warn of vertical resonance
 
 
+LINE_EXCESS = 10.0  # a Welch bin this many times above the fit is a periodic component
+LINE_HALF_WIDTH = 3  # bins either side of its peak that hold its power (Hann main lobe and leakage)
+
+
 @dataclass(frozen=True)
 class RoadInfo:
-    """What the profile stage knows about the road it publishes."""
+    """What the profile stage knows about the road: a broadband PSD plus spectral lines."""
 
     road: Road
     go: float = 0.0
@@ -38,6 +42,7 @@ class RoadInfo:
     rms: float = 0.0
     measured: tuple[float, float] = (0.0, 0.0)
     dominant_wavelength: float = 0.0
+    lines: tuple[tuple[float, float], ...] = ()  # (Ω [c/m], variance [m²]) of periodic components
 
     def header_fields(self) -> dict[str, float]:
         """Road fields of a frame header."""
@@ -52,37 +57,60 @@ def analytic_road_info(road: Road) -> RoadInfo:
         gd = iso8608.gd_of_power_law(road.go, road.n)
         return RoadInfo(road, go=road.go, n=road.n, gd_n0=gd, iso_class=iso8608.CLASSES.index(iso8608.classify(gd)))
     if isinstance(road, SineRoad):
-        return RoadInfo(road, rms=road.amplitude / np.sqrt(2.0), dominant_wavelength=road.wavelength)
+        return RoadInfo(SmoothRoad(), rms=road.amplitude / np.sqrt(2.0), dominant_wavelength=road.wavelength,
+                        lines=((1.0 / road.wavelength, road.amplitude**2 / 2.0),))
     return RoadInfo(road)
 
 
-def measured_road_info(heights: np.ndarray, dx: float, fit_band: tuple[float, float] | None = None) -> RoadInfo:
-    """Welch PSD of a profile window, its fit and class; the fit extends the PSD outside the measured band."""
+def measured_road_info(heights: np.ndarray, dx: float, fit_band: tuple[float, float] | None = None,
+                       spacing: float | None = None) -> RoadInfo:
+    """Welch PSD of a profile window, its fit and class; the fit extends the PSD outside the measured band.
+
+    A bin more than LINE_EXCESS above the fit is taken as a periodic component (a sine or a
+    washboard): its power over the main lobe becomes one spectral line and the broadband part
+    is interpolated across the gap, so the line keeps its variance wherever the band grid falls.
+    """
     segment = max(64, heights.size // 4)
     omega, psd = spatial_psd(heights, dx, segment=segment)
     lo = 2.0 / (segment * dx)
-    hi = min(0.25 / dx, 10.0)
+    # Up to a fifth of the sampling rate of what was really measured (resampled grids add nothing).
+    hi = min(0.2 / max(dx, spacing or 0.0), 10.0)
     band = fit_band if fit_band and fit_band[0] > 0 else (lo, hi)
     if not band[0] < band[1]:
         raise RoughtracError(f"profile window too short for a fit band ({band[0]:g} ≥ {band[1]:g} c/m)")
-    fit = fit_power_law(omega, psd, band)
-    gd = iso8608.gd_n0(omega, psd, band)
     keep = (omega >= band[0]) & (omega <= band[1])
-    excess = psd[keep] / fit(omega[keep])
-    dominant = 1.0 / omega[keep][np.argmax(excess)] if excess.size and np.max(excess) > 10.0 else 0.0
-    road = TabulatedRoad(omega[keep], psd[keep], fit=fit, label="measured window")
+    om, ps = omega[keep], psd[keep]
+    fit = fit_power_law(om, ps, band)
+    lines: tuple[tuple[float, float], ...] = ()
+    excess = ps / fit(om)
+    if excess.size and np.max(excess) > LINE_EXCESS:
+        peak = int(np.argmax(excess))
+        sel = slice(max(peak - LINE_HALF_WIDTH, 0), peak + LINE_HALF_WIDTH + 1)
+        step = omega[1] - omega[0]
+        variance = float(np.sum(np.maximum(ps[sel] - fit(om[sel]), 0.0)) * step)
+        centre = float(np.sum(om[sel] * ps[sel]) / np.sum(ps[sel]))
+        lines = ((centre, variance),)
+        mask = np.ones(om.size, dtype=bool)
+        mask[sel] = False
+        om, ps = om[mask], ps[mask]
+        fit = fit_power_law(om, ps, band)  # the continuum without the line
+    gd = iso8608.gd_n0(om, ps, band)
+    road = TabulatedRoad(om, ps, fit=fit, label="measured window")
     return RoadInfo(road, go=fit.go, n=fit.n, gd_n0=gd, iso_class=iso8608.CLASSES.index(iso8608.classify(gd)),
-                    rms=profile_rms(heights), measured=band, dominant_wavelength=float(dominant))
+                    rms=profile_rms(heights), measured=band,
+                    dominant_wavelength=1.0 / lines[0][0] if lines else 0.0, lines=lines)
 
 
-def sine_line(omega: np.ndarray, line: float, variance: float) -> tuple[np.ndarray, np.ndarray]:
-    """A grid with one spectral line: Ω0 inserted, S(Ω0) such that its trapezoid weight × S = variance."""
-    if line <= omega[0] or line >= omega[-1]:
-        return omega, np.zeros_like(omega)  # outside the band: nothing the band can see
-    grid = np.unique(np.append(omega, line))
-    psd = np.zeros_like(grid)
+def add_line(grid: np.ndarray, psd: np.ndarray, line: float, variance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Insert a spectral line at Ω0 into a PSD table so its trapezoid integral gains ``variance``."""
+    if line <= grid[0] or line >= grid[-1]:
+        return grid, psd  # outside the band: nothing the band can see
     i = int(np.searchsorted(grid, line))
-    psd[i] = variance / trapezoid_weights(grid)[i]
+    if grid[i] != line:
+        grid = np.insert(grid, i, line)
+        psd = np.insert(psd, i, np.interp(line, grid[[i - 1, i + 1]], psd[[i - 1, i]]))
+    psd = psd.copy()
+    psd[i] += variance / trapezoid_weights(grid)[i]
     return grid, psd
 
 
@@ -91,12 +119,9 @@ def profile_frame(info: RoadInfo, speed: float, band: FrequencyBand, stamp: tupl
     speed = float(positive("speed", speed, "m/s"))
     omega = band.grid() / speed
     road = info.road
-    if isinstance(road, SmoothRoad):
-        psd = np.zeros_like(omega)
-    elif isinstance(road, SineRoad):
-        omega, psd = sine_line(omega, 1.0 / road.wavelength, road.amplitude**2 / 2.0)
-    else:
-        psd = road.spatial_psd(omega)
+    psd = np.zeros_like(omega) if isinstance(road, SmoothRoad) else road.spatial_psd(omega)
+    for line, variance in info.lines:
+        omega, psd = add_line(omega, psd, line, variance)
     header = new_header(stamp_sec=stamp[0], stamp_nanosec=stamp[1], sequence=sequence, speed=speed, **info.header_fields())
     return table_frame("profile_psd", header, omega, psd_y1=psd)
 

@@ -7,6 +7,7 @@ Times are seconds on the caller's clock: the node's (ROS time, sim time on repla
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -65,31 +66,60 @@ def road_from(values: dict[str, Any]) -> Road:
 
 
 class Freshness:
-    """The newest value of an optional input and whether it is younger than a timeout."""
+    """Recent values of an optional input, each with its stamp, and which one holds at a time.
+
+    A frame is evaluated with the input as it was at the frame's own stamp (the newest reading
+    stamped at or before it), so the answer does not depend on how late the frame arrives: a
+    live graph and an offline replay of the same bag pick the same readings. Stamps are the
+    messages' header stamps, or the receive time for a message stamped zero.
+    """
+
+    HISTORY = 512  # readings kept (10 s of a 50 Hz input)
 
     def __init__(self, name: str, parameter: str, warn: Warn) -> None:
         self.name, self.parameter, self.warn = name, parameter, warn
-        self.value: Any = None
-        self.stamp: float | None = None
+        self._stamps: list[float] = []
+        self._values: list[Any] = []
         self.stale_events = 0
         self._was_fresh = False
 
-    def update(self, value: Any, now: float) -> None:
-        """Take a value received at ``now`` [s]."""
-        self.value, self.stamp = value, now
+    def update(self, value: Any, now: float, stamp: float = 0.0) -> None:
+        """Take a value stamped ``stamp`` [s] (0: unstamped, use ``now``)."""
+        stamp = stamp if stamp > 0.0 else now
+        if self._stamps and stamp < self._stamps[-1]:
+            self._stamps.clear()  # time went back (a replay loop): the old readings are from another pass
+            self._values.clear()
+        self._stamps.append(stamp)
+        self._values.append(value)
+        if len(self._stamps) > self.HISTORY:
+            del self._stamps[: len(self._stamps) - self.HISTORY]
+            del self._values[: len(self._values) - self.HISTORY]
 
-    def get(self, now: float, timeout: float, fallback: Any) -> tuple[Any, str]:
-        """(value, source): source is 'topic' when fresh, else 'stale' or 'parameter' (never received)."""
-        if self.stamp is not None and now < self.stamp:
-            self.stamp = now  # the clock jumped back (a replay loop): treat the input as just received
-        if self.stamp is not None and now - self.stamp <= timeout:
+    @property
+    def stamp(self) -> float | None:
+        """Stamp of the newest reading."""
+        return self._stamps[-1] if self._stamps else None
+
+    def get(self, now: float, timeout: float, fallback: Any, at: float | None = None) -> tuple[Any, str]:
+        """(value, source) at time ``at`` (default: now). source is 'topic' when a reading no older
+        than ``timeout`` holds then, else 'stale' (readings too old) or 'parameter' (none yet)."""
+        when = now if at is None else at
+        i = bisect.bisect_right(self._stamps, when) - 1
+        if i < 0 and self._stamps and at is None:
+            i = len(self._stamps) - 1  # the clock lags the stamps (sim time starting up)
+        if i >= 0 and when - self._stamps[i] <= timeout:
             self._was_fresh = True
-            return self.value, "topic"
+            return self._values[i], "topic"
         if self._was_fresh:
             self._was_fresh = False
             self.stale_events += 1
-            self.warn(f"{self.name} is stale ({now - self.stamp:.2f} s > {timeout:g} s): using parameter {self.parameter}")
-        return fallback, ("stale" if self.stamp is not None else "parameter")
+            self.warn(f"{self.name}: no reading within {timeout:g} s of t = {when:.3f} s: using parameter {self.parameter}")
+        return fallback, ("stale" if self._stamps else "parameter")
+
+
+def frame_time(frame: Frame) -> float:
+    """A frame's source stamp [s]."""
+    return frame.header["stamp_sec"] + frame.header["stamp_nanosec"] * 1e-9
 
 
 @dataclass(frozen=True)
@@ -151,29 +181,31 @@ class ProfileStage:
         self.config = config
         self.cursor = 0.0
 
-    def on_odom(self, speed: float, now: float) -> None:
-        """Odometry speed [m/s] received at ``now``."""
+    def on_odom(self, speed: float, now: float, stamp: float = 0.0) -> None:
+        """Odometry speed [m/s] stamped ``stamp`` [s], received at ``now``."""
         if not math.isfinite(speed):
             raise RoughtracError(f"odom speed is {speed}")
-        self.odom.update(abs(speed), now)
+        self.odom.update(abs(speed), now, stamp)
 
-    def speed(self, now: float) -> tuple[float, str]:
-        """Speed [m/s] from odom if fresh, else the parameter."""
+    def speed(self, now: float, at: float | None = None) -> tuple[float, str]:
+        """Speed [m/s] from odom (as it was at ``at``) if fresh, else the parameter."""
         v = self.config.values
-        return self.odom.get(now, v["stale_timeout"], v["speed"])
+        return self.odom.get(now, v["stale_timeout"], v["speed"], at)
 
     def on_range(self, stamp: float, value: float, low: float, high: float, now: float) -> Frame | None:
         """One ranger reading (stamp [s], range [m], sensor limits [m]); a frame when a window completes."""
         if not math.isfinite(value) or value < low or value > high:
             self.dropped_readings += 1  # outside the sensor's range: not a height
             return None
-        speed, _ = self.speed(now)
+        speed, _ = self.speed(now, stamp)
         window = self.stream.add(stamp, -value, speed)  # a downward ranger: farther ground is lower
         if window is None:
             return None
-        info = measured_road_info(window.heights, window.dx, self.config.fit_band)
+        info = measured_road_info(window.heights, window.dx, self.config.fit_band, window.spacing)
         sec = math.floor(stamp)
-        return self._frame(info, window.speed, (int(sec), int(round((stamp - sec) * 1e9)) % 1_000_000_000))
+        # The road's PSD in Ω does not depend on speed; the frame is evaluated at the speed now,
+        # so a change of speed reaches η_n with the next window.
+        return self._frame(info, speed, (int(sec), int(round((stamp - sec) * 1e9)) % 1_000_000_000))
 
     def on_tick(self, stamp: tuple[int, int], now: float) -> Frame:
         """A timer tick of the synthetic or file source."""
@@ -224,21 +256,21 @@ class EnvelopeStage:
         """Adopt new parameters."""
         self.config = config
 
-    def on_pressure(self, pressure: float, now: float) -> None:
-        """A tyre pressure reading [Pa]."""
+    def on_pressure(self, pressure: float, now: float, stamp: float = 0.0) -> None:
+        """A tyre pressure reading [Pa] stamped ``stamp`` [s]."""
         if not math.isfinite(pressure) or pressure <= 0.0:
             raise RoughtracError(f"tyre_pressure {pressure} Pa is not a positive pressure")
         self.config.tyre.at(float(pressure))
-        self.pressure.update(float(pressure), now)
+        self.pressure.update(float(pressure), now, stamp)
 
-    def current_pressure(self, now: float) -> tuple[float, str]:
-        """Pressure [Pa] from tyre_pressure if fresh, else the parameter."""
+    def current_pressure(self, now: float, at: float | None = None) -> tuple[float, str]:
+        """Pressure [Pa] from tyre_pressure (as it was at ``at``) if fresh, else the parameter."""
         v = self.config.values
-        return self.pressure.get(now, v["stale_timeout"], v["inflation_pressure"])
+        return self.pressure.get(now, v["stale_timeout"], v["inflation_pressure"], at)
 
     def process(self, frame: Frame, now: float) -> Frame:
-        """Envelope one profile frame."""
-        pressure, _ = self.current_pressure(now)
+        """Envelope one profile frame, at the pressure of the frame's time."""
+        pressure, _ = self.current_pressure(now, frame_time(frame))
         return enveloped_frame(frame, self.config.tyre, self.config.envelope, pressure)
 
 
@@ -270,7 +302,7 @@ class EfficiencyStage:
         """Adopt new parameters."""
         self.config = config
 
-    def on_joints(self, names: list[str], velocity: list[float], effort: list[float], now: float) -> None:
+    def on_joints(self, names: list[str], velocity: list[float], effort: list[float], now: float, stamp: float = 0.0) -> None:
         """A joint_states message: the wheel joint's velocity [rad/s] and effort [N·m]."""
         name = self.config.values["wheel_joint"]
         if name not in names:
@@ -280,12 +312,12 @@ class EfficiencyStage:
         torque = effort[i] if i < len(effort) else float("nan")
         if not math.isfinite(omega):
             raise RoughtracError(f"joint {name} has no finite velocity")
-        self.wheel.update((abs(omega), torque if math.isfinite(torque) and torque > 0.0 else None), now)
+        self.wheel.update((abs(omega), torque if math.isfinite(torque) and torque > 0.0 else None), now, stamp)
 
-    def operating_point(self, speed: float, pressure: float, now: float) -> tuple[float, float | None, str]:
-        """(slip, torque or None, source) at the frame's speed [m/s] and pressure [Pa]."""
+    def operating_point(self, speed: float, pressure: float, now: float, at: float | None = None) -> tuple[float, float | None, str]:
+        """(slip, torque or None, source) at the frame's speed [m/s] and pressure [Pa], time ``at``."""
         v = self.config.values
-        wheel, source = self.wheel.get(now, v["stale_timeout"], None)
+        wheel, source = self.wheel.get(now, v["stale_timeout"], None, at)
         if source != "topic":
             return v["slip"], (v["torque"] if v["torque"] > 0.0 else None), source
         omega, torque = wheel
@@ -300,7 +332,7 @@ class EfficiencyStage:
 
     def process(self, frame: Frame, now: float) -> tuple[Prediction, Frame]:
         """Traction of one response frame."""
-        slip, torque, source = self.operating_point(frame.header["speed"], frame.header["inflation_pressure"], now)
+        slip, torque, source = self.operating_point(frame.header["speed"], frame.header["inflation_pressure"], now, frame_time(frame))
         pred, state = traction(frame, self.config.tyre, slip, torque)
         self.last = {"header": frame.header, "prediction": pred, "wheel_source": source}
         return pred, state

@@ -121,7 +121,8 @@ def test_each_node_stops_cleanly(sig):
     procs = [start_node(n, namespace, {}) for n in NODES]
     assert wait_for_nodes(namespace, NODES), [p.stdout.read() for p in procs if p.poll() is not None]
     assert all(p.poll() is None for p in procs)
-    assert stop(procs, sig) == [0, 0, 0, 0]
+    codes = stop(procs, sig)
+    assert codes == [0, 0, 0, 0], [(c, p.stdout.read()[-2000:]) for c, p in zip(codes, procs) if c != 0]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

@@ -187,19 +187,23 @@ def drive(graph, probe, heights, dx, speed, rate=400.0, joint=None, pressure=Non
     x = np.arange(heights.size) * dx
     t = np.arange(0.0, x[-1] / speed, 1.0 / rate)
     samples = np.interp(t * speed, x, heights)
-    t0 = 1000.0
+    t0 = 1000.0  # every message on one (synthetic) clock, as a vehicle's drivers stamp them
+
+    def stamped(msg, when):
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(when), int((when % 1) * 1e9)
+        return msg
+
     for i, h in enumerate(samples):
+        stamp = t0 + t[i]
         if i % 20 == 0:
             odom = Odometry()
             odom.twist.twist.linear.x = speed
-            odom_pub.publish(odom)
+            odom_pub.publish(stamped(odom, stamp))
             if joint is not None:
-                joint_pub.publish(JointState(name=["other", "wheel"], velocity=[0.0, joint[0]], effort=[0.0, joint[1]]))
+                joint_pub.publish(stamped(JointState(name=["other", "wheel"], velocity=[0.0, joint[0]], effort=[0.0, joint[1]]), stamp))
             if pressure is not None:
-                pressure_pub.publish(FluidPressure(fluid_pressure=pressure))
-        msg = Range(radiation_type=Range.ULTRASOUND, min_range=0.05, max_range=2.0)
-        stamp = t0 + t[i]
-        msg.header.stamp.sec, msg.header.stamp.nanosec = int(stamp), int((stamp % 1) * 1e9)
+                pressure_pub.publish(stamped(FluidPressure(fluid_pressure=pressure), stamp))
+        msg = stamped(Range(radiation_type=Range.ULTRASOUND, min_range=0.05, max_range=2.0), stamp)
         msg.range = float(0.5 - h) if i % 997 else float("nan")  # an occasional bad reading
         range_pub.publish(msg)
         if i % chunk == 0:  # let the in-process subscriber keep up with faster-than-real-time data

@@ -14,9 +14,9 @@ import numpy as np
 from scipy import signal
 
 from .errors import RoughtracError, positive
-from .profile import random_profile
+from .profile import random_profile, sine_profile
 from .response import FrequencyBand
-from .road import PowerLawRoad
+from .road import PowerLawRoad, SineRoad
 from .traction import OperatingPoint, drawbar_coefficients, wheel_speed
 from .tyre import Tyre, TyreState
 
@@ -77,7 +77,7 @@ def moving_average(y1: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]
 
 
 def simulate(
-    road: PowerLawRoad,
+    road: PowerLawRoad | SineRoad,
     op: OperatingPoint,
     tyre: Tyre | None = None,
     duration: float = 600.0,
@@ -85,7 +85,8 @@ def simulate(
     band: FrequencyBand | None = None,
     samples_per_contact: int = 32,
 ) -> Simulation:
-    """Roll the tyre over a random profile of ``road``'s PSD, band-limited to ``band`` at the speed."""
+    """Roll the tyre over ``road``: a random profile of its PSD band-limited to ``band`` at the speed,
+    or its sine wave (with a seeded random phase)."""
     tyre = tyre or Tyre()
     band = band or FrequencyBand()
     positive("duration", duration, "s")
@@ -96,7 +97,11 @@ def simulate(
     length = speed * (duration + SETTLE) + 4.0 * half
     if length / dx > 5e7:
         raise RoughtracError(f"simulation of {length:.0f} m at {dx:.2g} m steps is too long; shorten the duration")
-    y1 = random_profile(length, dx, road.go, road.n, seed=seed, band=(band.low / speed, band.high / speed))
+    if isinstance(road, SineRoad):
+        phase = float(np.random.default_rng(seed).uniform(0.0, 2.0 * np.pi))
+        y1 = sine_profile(length, dx, road.amplitude, road.wavelength, phase=phase)
+    else:
+        y1 = random_profile(length, dx, road.go, road.n, seed=seed, band=(band.low / speed, band.high / speed))
     y2, slope = moving_average(y1, samples_per_contact)
     dt = dx / speed
     y2dot = slope / dt

@@ -23,6 +23,7 @@ class Window:
     dx: float
     stamp: float
     speed: float  # mean speed over the window [m/s]
+    spacing: float  # mean distance between the raw samples [m]: what the ranger really resolved
 
 
 class ProfileStream:
@@ -74,7 +75,9 @@ class ProfileStream:
         start = end - self.length
         grid = start + np.arange(int(round(self.length / self.dx))) * self.dx
         heights = np.interp(grid, x, np.asarray(self._h))
-        window = Window(heights=heights, dx=self.dx, stamp=self._t[-1], speed=float(np.mean(self._v)))
+        inside = x >= start
+        spacing = float(np.mean(np.diff(x[inside]))) if np.count_nonzero(inside) > 1 else self.dx
+        window = Window(heights=heights, dx=self.dx, stamp=self._t[-1], speed=float(np.mean(self._v)), spacing=spacing)
         self._next_end = end + self.length * (1.0 - self.overlap)
         keep = int(np.searchsorted(x, self._next_end - self.length)) - 1  # keep one sample before the next start
         if keep > 0:

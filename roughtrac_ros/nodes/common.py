@@ -11,13 +11,14 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from ..frames import FrameError, layout
 from ..model.errors import RoughtracError
-from .params import Spec
+from .params import Spec, descriptor
 
 # Frames: reliable so that no window is lost between stages; depth 10 absorbs a burst of a
 # second at 10 Hz without holding stale frames for long; volatile (late joiners want new data).
@@ -37,6 +38,11 @@ NO_PUB_EVENTS = PublisherEventCallbacks(use_default_callbacks=False)
 NO_SUB_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+
+def stamp_of(msg: Any) -> float:
+    """Header stamp [s] of a message (0 if unstamped)."""
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
 def topic(name: str) -> str:
@@ -73,7 +79,7 @@ class RoughtracNode(Node):
         super().__init__(name, **kwargs)
         self.p: dict[str, Any] = {}
         for pname, spec in self.PARAMETERS.items():
-            value = self.declare_parameter(pname, spec.default, spec.descriptor(pname)).value
+            value = self.declare_parameter(pname, spec.default, descriptor(spec, pname)).value
             self.p[pname] = value
         problem, built = self.validate(dict(self.p))
         if problem:
@@ -83,7 +89,10 @@ class RoughtracNode(Node):
         self.rejected: collections.Counter[str] = collections.Counter()
         self.last_rejection = ""
         self._diagnostics = self.publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        self._diag_timer = self.create_timer(self.p["diagnostics_period"], self.publish_diagnostics)
+        # Diagnostics report on the process, so they tick on a steady clock: on use_sim_time a replay
+        # loop moves ROS time backwards and a ROS-time timer would stall until it caught up.
+        self._diag_timer = self.create_timer(self.p["diagnostics_period"], self.publish_diagnostics,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # ---------------------------------------------------------------- parameters
     def validate(self, values: dict[str, Any]) -> tuple[str, dict[str, Any]]:

@@ -17,7 +17,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from .. import frames
 from ..pipeline import iso_letter, near_resonance, resonance_ratio
 from ..stages import EfficiencyStage, TyreConfig
-from .common import OK, SENSOR_QOS, WARN, RateMeter, RoughtracNode, spin_main, topic
+from .common import OK, SENSOR_QOS, WARN, RateMeter, RoughtracNode, spin_main, stamp_of, topic
 from .params import COMMON, OPERATING, TYRE
 
 
@@ -45,7 +45,7 @@ class EfficiencyEstimator(RoughtracNode):
             self.stage.apply(self._config)
 
     def _on_joints(self, msg: JointState) -> None:
-        self.stage.on_joints(list(msg.name), list(msg.velocity), list(msg.effort), self.now())
+        self.stage.on_joints(list(msg.name), list(msg.velocity), list(msg.effort), self.now(), stamp_of(msg))
 
     def _on_frame(self, msg: Float64MultiArray) -> None:
         frame = frames.decode(msg, "response_psd")

@@ -16,7 +16,7 @@ from std_msgs.msg import Float64MultiArray
 from .. import frames
 from ..pipeline import iso_letter
 from ..stages import EnvelopeStage, TyreConfig
-from .common import OK, SENSOR_QOS, WARN, RateMeter, RoughtracNode, spin_main, topic
+from .common import OK, SENSOR_QOS, WARN, RateMeter, RoughtracNode, spin_main, stamp_of, topic
 from .params import COMMON, ENVELOPE, TYRE
 
 
@@ -44,7 +44,7 @@ class EnvelopingFilter(RoughtracNode):
             self.stage.apply(self._config)
 
     def _on_pressure(self, msg: FluidPressure) -> None:
-        self.stage.on_pressure(msg.fluid_pressure, self.now())
+        self.stage.on_pressure(msg.fluid_pressure, self.now(), stamp_of(msg))
 
     def _on_frame(self, msg: Float64MultiArray) -> None:
         frame = frames.decode(msg, "profile_psd")

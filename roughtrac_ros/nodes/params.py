@@ -1,91 +1,29 @@
-"""Every parameter of the graph, declared with the same name, unit and range in each node that uses it,
-so one YAML file (``/**: ros__parameters``) configures the whole graph."""
+"""rclpy descriptors for the parameter table of roughtrac_ros.parameters (same names in every node)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
-
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
-from ..model.iso8608 import CLASSES
+from ..parameters import BAND, COMMON, ENVELOPE, OPERATING, PROFILE, TYRE, Spec
+
+__all__ = ["BAND", "COMMON", "ENVELOPE", "OPERATING", "PROFILE", "TYRE", "Spec", "descriptor"]
 
 
-@dataclass(frozen=True)
-class Spec:
-    """A parameter: default, description (with unit) and range."""
-
-    default: Any
-    description: str
-    low: float | None = None
-    high: float | None = None
-    choices: tuple[str, ...] | None = None
-
-    def descriptor(self, name: str) -> ParameterDescriptor:
-        """The rclpy descriptor, with a range rclpy enforces on every set."""
-        d = ParameterDescriptor(name=name, description=self.description)
-        if isinstance(self.default, bool):
-            d.type = ParameterType.PARAMETER_BOOL
-        elif isinstance(self.default, int):
-            d.type = ParameterType.PARAMETER_INTEGER
-            if self.low is not None:
-                d.integer_range = [IntegerRange(from_value=int(self.low), to_value=int(self.high), step=1)]
-        elif isinstance(self.default, float):
-            d.type = ParameterType.PARAMETER_DOUBLE
-            if self.low is not None:
-                d.floating_point_range = [FloatingPointRange(from_value=float(self.low), to_value=float(self.high), step=0.0)]
-        else:
-            d.type = ParameterType.PARAMETER_STRING
-            if self.choices:
-                d.additional_constraints = "one of: " + ", ".join(c or "''" for c in self.choices)
-        return d
-
-
-TYRE = {
-    "inflation_pressure": Spec(137.9e3, "tyre inflation pressure [Pa] (fallback when tyre_pressure is absent or stale)", 1e3, 2e6),
-    "tyre_mass": Spec(200.0, "mass carried by the wheel [kg] (static load N = m g)", 0.1, 1e5),
-    "tyre_radius": Spec(0.374, "undeflected tyre radius r_o [m]", 0.05, 5.0),
-    "tyre_section_height": Spec(0.17, "tyre section height H [m]", 0.01, 2.0),
-    "tyre_stiffness": Spec(0.0, "vertical stiffness k_T [N/m]; 0 = eq. 6.2 law of the 7:00 R16 XCL", 0.0, 1e9),
-    "tyre_damping_ratio": Spec(0.0, "damping ratio zeta [1]; 0 = eq. 6.4 law", 0.0, 10.0),
-    "tyre_contact_coefficient": Spec(0.0, "contact-length coefficient q [m/N^0.5]; 0 = eq. 6.3 law", 0.0, 1.0),
-    "tyre_recovery_constant": Spec(7.0, "A in xi = 1 - exp(-A D/H): 7 radial, 15 bias [1]", 0.01, 100.0),
-}
-ENVELOPE = {
-    "envelope": Spec("rect", "enveloping filter: rect (contact length), exp (eq. 3.6) or none", choices=("rect", "exp", "none")),
-    "envelope_a": Spec(0.0, "exponential envelope a [c/m]; 0 = Table 7.3", 0.0, 1e3),
-    "envelope_b": Spec(0.0, "exponential envelope b [1]; 0 = Table 7.3", 0.0, 20.0),
-}
-BAND = {
-    "band_low": Spec(0.1, "low edge of the prediction band [Hz] (eq. 5.8)", 1e-3, 1e3),
-    "band_high": Spec(20.0, "high edge of the prediction band [Hz] (eq. 5.8)", 1e-2, 1e4),
-    "band_bins": Spec(200, "quadrature points over the band [1]", 2, 100000),
-}
-COMMON = {
-    "stale_timeout": Spec(0.5, "an input older than this falls back to its parameter [s]", 0.01, 3600.0),
-    "diagnostics_period": Spec(1.0, "period of /diagnostics reports [s]", 0.05, 60.0),
-}
-OPERATING = {
-    "speed": Spec(5.0, "travel speed V [m/s] (fallback when odom is absent or stale)", 0.01, 100.0),
-    "slip": Spec(0.2, "wheel slip [1] (fallback when joint_states is absent or stale)", 0.0, 0.99),
-    "torque": Spec(0.0, "drive torque [N m] (fallback); 0 = the torque-slip model", 0.0, 1e6),
-    "wheel_joint": Spec("wheel", "joint in joint_states whose velocity [rad/s] and effort [N m] drive the wheel"),
-}
-PROFILE = {
-    "source": Spec("synthetic", "profile source: synthetic, file or range", choices=("synthetic", "file", "range")),
-    "synthetic_mode": Spec("analytic", "synthetic road as its exact PSD (analytic) or as a generated profile measured window by window (profile)", choices=("analytic", "profile")),
-    "road_class": Spec("", "ISO 8608 class A..H (geometric mean, n = 2), 'smooth', or '' to use road_go/road_n", choices=("",) + tuple(CLASSES) + ("smooth",)),
-    "road_go": Spec(4e-6, "roughness Go of S = Go Omega^-n [m^3] (used when road_class is '')", 1e-12, 1.0),
-    "road_n": Spec(2.0, "slope n of S = Go Omega^-n [1]", 0.5, 5.0),
-    "sine_amplitude": Spec(0.0, "sine road amplitude h, half peak-to-peak [m]; > 0 selects a sine road", 0.0, 1.0),
-    "sine_wavelength": Spec(0.8, "sine road wavelength [m]", 0.01, 100.0),
-    "seed": Spec(0, "random seed of a generated synthetic profile [1]", 0, 2**31 - 1),
-    "profile_file": Spec("", "CSV (heights or x,height) or NPY profile for source 'file' [m]"),
-    "profile_dx": Spec(0.0, "sample spacing of profile_file [m]; 0 = from its x column", 0.0, 10.0),
-    "publish_rate": Spec(10.0, "profile windows per second for synthetic and file sources [Hz]", 0.01, 1000.0),
-    "window_length": Spec(20.0, "length of a profile window [m]", 0.1, 1e4),
-    "window_overlap": Spec(0.75, "overlap of consecutive windows [1]", 0.0, 0.95),
-    "grid_dx": Spec(0.005, "distance grid of the ranger profile [m]", 1e-4, 1.0),
-    "fit_low": Spec(0.0, "low edge of the Go, n fit band [c/m]; 0 = automatic", 0.0, 100.0),
-    "fit_high": Spec(0.0, "high edge of the Go, n fit band [c/m]; 0 = automatic", 0.0, 1000.0),
-}
+def descriptor(spec: Spec, name: str) -> ParameterDescriptor:
+    """The rclpy descriptor of a parameter, with a range rclpy enforces on every set."""
+    d = ParameterDescriptor(name=name, description=spec.description)
+    if isinstance(spec.default, bool):
+        d.type = ParameterType.PARAMETER_BOOL
+    elif isinstance(spec.default, int):
+        d.type = ParameterType.PARAMETER_INTEGER
+        if spec.low is not None:
+            d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
+    elif isinstance(spec.default, float):
+        d.type = ParameterType.PARAMETER_DOUBLE
+        if spec.low is not None:
+            d.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    else:
+        d.type = ParameterType.PARAMETER_STRING
+        if spec.choices:
+            d.additional_constraints = "one of: " + ", ".join(c or "''" for c in spec.choices)
+    return d

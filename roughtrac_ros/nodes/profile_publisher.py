@@ -20,7 +20,7 @@ from .. import frames
 from ..model.errors import RoughtracError
 from ..pipeline import iso_letter
 from ..stages import ProfileConfig, ProfileStage
-from .common import OK, RANGE_QOS, SENSOR_QOS, WARN, RateMeter, RoughtracNode, spin_main, topic
+from .common import OK, RANGE_QOS, SENSOR_QOS, WARN, RateMeter, RoughtracNode, spin_main, stamp_of, topic
 from .params import BAND, COMMON, OPERATING, PROFILE
 
 
@@ -65,7 +65,7 @@ class ProfilePublisher(RoughtracNode):
 
     def _on_odom(self, msg: Odometry) -> None:
         v = msg.twist.twist.linear
-        self.stage.on_odom(math.hypot(v.x, v.y), self.now())
+        self.stage.on_odom(math.hypot(v.x, v.y), self.now(), stamp_of(msg))
 
     def _on_range(self, msg: Range) -> None:
         self.ranges_in.tick()

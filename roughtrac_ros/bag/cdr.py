@@ -1,0 +1,102 @@
+"""Just the fields the graph reads, straight from little-endian CDR bytes.
+
+rosbags deserialises every field of every message (an Odometry has 78 doubles of pose, twist and
+covariance); the replay needs two of them. These readers follow the CDR layout — 4-byte
+encapsulation header, each primitive aligned to its size from the end of that header — and are
+checked against rosbags in the tests. Anything else (big-endian data, other types) goes to rosbags.
+"""
+
+from __future__ import annotations
+
+import struct
+from types import SimpleNamespace
+from typing import Any, Callable
+
+LITTLE_ENDIAN_CDR = (b"\x00\x01", b"\x00\x03")  # CDR_LE, PL_CDR_LE
+_I32 = struct.Struct("<i")
+_U32 = struct.Struct("<I")
+_F32x5 = struct.Struct("<5f")
+_F64x2 = struct.Struct("<2d")
+
+
+def _align(pos: int, size: int) -> int:
+    return pos + (-pos % size)
+
+
+def _string_end(buf: memoryview | bytes, pos: int) -> int:
+    pos = _align(pos, 4)
+    return pos + 4 + _U32.unpack_from(buf, pos)[0]
+
+
+def _after_header(body: memoryview) -> int:
+    """Offset just past std_msgs/Header (stamp sec, nanosec, frame_id); offsets count from after
+    the 4-byte encapsulation header."""
+    return _string_end(body, 8)
+
+
+def _stamp(body: memoryview) -> SimpleNamespace:
+    return SimpleNamespace(stamp=SimpleNamespace(sec=_I32.unpack_from(body, 0)[0], nanosec=_U32.unpack_from(body, 4)[0]))
+
+
+def read_range(data: bytes) -> SimpleNamespace:
+    """sensor_msgs/msg/Range: header stamp, min_range, max_range, range [m]."""
+    body = memoryview(data)[4:]
+    header = _stamp(body)
+    pos = _after_header(body) + 1  # radiation_type, uint8
+    _fov, low, high, value, _var = _F32x5.unpack_from(body, _align(pos, 4))
+    return SimpleNamespace(header=header, min_range=low, max_range=high, range=value)
+
+
+def read_odometry(data: bytes) -> SimpleNamespace:
+    """nav_msgs/msg/Odometry: twist.twist.linear x, y [m/s]."""
+    body = memoryview(data)[4:]
+    pos = _string_end(body, _after_header(body))  # child_frame_id
+    pos = _align(pos, 8) + 8 * (7 + 36)  # pose (position, orientation) and its covariance
+    vx, vy = _F64x2.unpack_from(body, pos)
+    return SimpleNamespace(header=_stamp(body), twist=SimpleNamespace(twist=SimpleNamespace(linear=SimpleNamespace(x=vx, y=vy))))
+
+
+def _doubles(body: memoryview, pos: int) -> tuple[list[float], int]:
+    pos = _align(pos, 4)
+    count = _U32.unpack_from(body, pos)[0]
+    pos = _align(pos + 4, 8) if count else pos + 4
+    return list(struct.unpack_from(f"<{count}d", body, pos)), pos + 8 * count
+
+
+def read_joint_state(data: bytes) -> SimpleNamespace:
+    """sensor_msgs/msg/JointState: name, velocity [rad/s], effort [N·m]."""
+    body = memoryview(data)[4:]
+    pos = _align(_after_header(body), 4)
+    count = _U32.unpack_from(body, pos)[0]
+    pos += 4
+    names = []
+    for _ in range(count):
+        pos = _align(pos, 4)
+        size = _U32.unpack_from(body, pos)[0]
+        names.append(bytes(body[pos + 4:pos + 3 + size]).decode())
+        pos += 4 + size
+    _position, pos = _doubles(body, pos)
+    velocity, pos = _doubles(body, pos)
+    effort, pos = _doubles(body, pos)
+    return SimpleNamespace(header=_stamp(body), name=names, velocity=velocity, effort=effort)
+
+
+def read_fluid_pressure(data: bytes) -> SimpleNamespace:
+    """sensor_msgs/msg/FluidPressure: fluid_pressure [Pa]."""
+    body = memoryview(data)[4:]
+    pressure, _var = _F64x2.unpack_from(body, _align(_after_header(body), 8))
+    return SimpleNamespace(header=_stamp(body), fluid_pressure=pressure)
+
+
+READERS: dict[str, Callable[[bytes], Any]] = {
+    "sensor_msgs/msg/Range": read_range,
+    "nav_msgs/msg/Odometry": read_odometry,
+    "sensor_msgs/msg/JointState": read_joint_state,
+    "sensor_msgs/msg/FluidPressure": read_fluid_pressure,
+}
+
+
+def fast_reader(msgtype: str, data: bytes) -> Callable[[bytes], Any] | None:
+    """The fast reader of ``msgtype`` if the data is little-endian CDR, else None."""
+    reader = READERS.get(msgtype)
+    return reader if reader is not None and bytes(data[:2]) in LITTLE_ENDIAN_CDR else None

@@ -1,0 +1,129 @@
+"""``roughtrac replay BAG --live`` and ``roughtrac record``: bags over real DDS, with rclpy."""
+
+from __future__ import annotations
+
+import importlib
+import time
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from ..model.errors import RoughtracError
+from .io import BagError, BagReader, BagWriter, topic_key
+
+# Reliable so a subscriber that asks for it gets every message; best-effort subscribers
+# (our sensor inputs) match it too. Deep enough for a burst at a high --rate.
+REPLAY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE)
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def message_class(msgtype: str) -> Any:
+    """The rclpy class of 'pkg/msg/Name', or raise naming the type."""
+    try:
+        package, kind, name = msgtype.split("/")
+        return getattr(importlib.import_module(f"{package}.{kind}"), name)
+    except (ValueError, ImportError, AttributeError) as exc:
+        raise BagError(f"message type {msgtype} is not available to rclpy here") from exc
+
+
+def replay_live(bag: str | Path, rate: float = 1.0, loop: bool = False, wait: float = 3.0, ros_args: list[str] | None = None) -> int:
+    """Publish ``bag`` at ``rate`` × recorded speed with /clock; ``loop`` restarts at the end."""
+    if not rate > 0.0:
+        raise RoughtracError(f"--rate must be > 0, got {rate:g}")
+    with BagReader(bag, expected={}) as probe:
+        topics = {c.topic: c.msgtype for c in probe.connections.values()}
+    classes = {t: message_class(m) for t, m in topics.items()}
+    rclpy.init(args=["roughtrac"] + (ros_args or []))
+    node = Node("roughtrac_replay")
+    try:
+        pubs = {t: node.create_publisher(cls, t, REPLAY_QOS) for t, cls in classes.items()}
+        clock = node.create_publisher(Clock, "/clock", CLOCK_QOS)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        end = time.monotonic() + wait
+        while rclpy.ok() and time.monotonic() < end and not any(p.get_subscription_count() for p in pubs.values()):
+            executor.spin_once(timeout_sec=0.05)  # let discovery happen before the first message
+        passes = 0
+        while rclpy.ok():
+            _one_pass(bag, pubs, clock, rate)
+            passes += 1
+            if not loop:
+                break
+        node.get_logger().info(f"replayed {bag} {passes} time(s)")
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def _one_pass(bag: str | Path, pubs: dict[str, Any], clock: Any, rate: float) -> None:
+    with BagReader(bag, expected={topic_key(t): None for t in pubs}) as reader:
+        start_ns = reader.start_ns
+        wall0 = time.monotonic()
+        stamp = Clock()
+        for con, time_ns, raw in reader.raw():
+            if not rclpy.ok():
+                return
+            delay = wall0 + (time_ns - start_ns) / 1e9 / rate - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            stamp.clock.sec, stamp.clock.nanosec = divmod(time_ns, 1_000_000_000)
+            clock.publish(stamp)
+            pubs[con.topic].publish(bytes(raw))
+
+
+def record(topics: list[str], out: str | Path, storage: str = "mcap", duration: float | None = None, wait: float = 5.0,
+           overwrite: bool = False, ros_args: list[str] | None = None) -> int:
+    """Subscribe to ``topics`` and write what arrives to a bag; SIGINT/SIGTERM/``duration`` end it cleanly."""
+    rclpy.init(args=["roughtrac"] + (ros_args or []))
+    node = Node("roughtrac_record")
+    writer: BagWriter | None = None
+    try:
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        wanted = [node.resolve_topic_name(t) for t in topics]
+        types: dict[str, str] = {}
+        end = time.monotonic() + wait
+        while rclpy.ok() and len(types) < len(wanted) and time.monotonic() < end:
+            seen = dict(node.get_topic_names_and_types())
+            types = {t: seen[t][0] for t in wanted if t in seen}
+            executor.spin_once(timeout_sec=0.05)
+        missing = [t for t in wanted if t not in types]
+        if missing:
+            raise BagError(f"no publisher of {', '.join(missing)} appeared within {wait:g} s")
+        writer = BagWriter(out, storage, overwrite=overwrite)
+        counts = {t: 0 for t in wanted}
+        for t in wanted:
+            writer.connection(t, types[t])  # fails now, not mid-run, for a type the typestore lacks
+            infos = node.get_publishers_info_by_topic(t)
+            reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+            qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT)
+
+            def take(data: bytes, topic: str = t) -> None:
+                writer.write_raw(topic, types[topic], node.get_clock().now().nanoseconds, data)
+                counts[topic] += 1
+
+            node.create_subscription(message_class(types[t]), t, take, qos, raw=True)
+        stop = None if duration is None else time.monotonic() + duration
+        while rclpy.ok() and (stop is None or time.monotonic() < stop):
+            executor.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except BaseException:
+        if writer is not None:
+            writer.abort()
+        raise
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if writer is not None:
+        path = writer.close()  # everything taken is in the bag before it gets its name
+        print(f"recorded {writer.count} messages to {path}: " + ", ".join(f"{t} {n}" for t, n in counts.items()))
+    return 0

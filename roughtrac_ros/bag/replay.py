@@ -1,0 +1,202 @@
+"""``roughtrac replay BAG``: the graph's four stages driven by a bag.
+
+Offline (default) the stages of roughtrac_ros.stages — the code the nodes run — are fed straight
+from the bag's messages, in log-time order, with the bag's time as their clock, as fast as the
+CPU allows. Their frames, ``traction/eta_n`` and ``traction/state`` go to an MCAP bag stamped
+with the input time. ``--live`` publishes the bag over DDS instead (see live.py).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+from .. import frames
+from ..frames import Frame
+from ..model.errors import RoughtracError
+from ..pipeline import iso_letter
+from ..stages import EfficiencyStage, EnvelopeStage, ProfileConfig, ProfileStage, ResponseStage, TyreConfig
+from .io import INPUT_TYPES, BagReader, BagWriter, build
+
+OUTPUT_TOPICS = {
+    "roughness/profile_psd": "std_msgs/msg/Float64MultiArray",
+    "roughness/enveloped_psd": "std_msgs/msg/Float64MultiArray",
+    "roughness/response_psd": "std_msgs/msg/Float64MultiArray",
+    "traction/state": "std_msgs/msg/Float64MultiArray",
+    "traction/eta_n": "std_msgs/msg/Float64",
+}
+
+
+@dataclass
+class Estimate:
+    """One traction estimate of a replay: input log time [ns], η_n and the state it came with."""
+
+    time_ns: int
+    sequence: int
+    eta_n: float
+    state: Frame
+
+    @property
+    def time(self) -> float:
+        """Input log time [s]."""
+        return self.time_ns * 1e-9
+
+
+@dataclass
+class ReplayResult:
+    """What a replay produced."""
+
+    estimates: list[Estimate] = field(default_factory=list)
+    messages: int = 0
+    rejected: Counter = field(default_factory=Counter)
+    dropped_readings: int = 0
+    wall_seconds: float = 0.0
+    bag_seconds: float = 0.0
+    output: Path | None = None
+
+    def summary(self) -> dict[str, Any]:
+        """Road class, η_n mean and range, throughput."""
+        eta = np.array([e.eta_n for e in self.estimates])
+        classes = Counter(iso_letter(e.state.values["iso_class"]) for e in self.estimates)
+        out: dict[str, Any] = {
+            "windows": len(self.estimates), "messages": self.messages,
+            "road_class": classes.most_common(1)[0][0] if classes else "-", "classes": dict(classes),
+            "eta_n_mean": float(eta.mean()) if eta.size else math.nan,
+            "eta_n_min": float(eta.min()) if eta.size else math.nan,
+            "eta_n_max": float(eta.max()) if eta.size else math.nan,
+            "rejected": dict(self.rejected), "out_of_range_readings": self.dropped_readings,
+            "bag_seconds": self.bag_seconds, "wall_seconds": self.wall_seconds,
+            "real_time_factor": self.bag_seconds / self.wall_seconds if self.wall_seconds > 0 else math.inf,
+            "messages_per_second": self.messages / self.wall_seconds if self.wall_seconds > 0 else math.inf,
+        }
+        if self.output is not None:
+            out["output"] = str(self.output)
+        return out
+
+
+class Chain:
+    """The four stages wired as the graph wires them, clocked by message time."""
+
+    def __init__(self, values: dict[str, Any]) -> None:
+        values = dict(values) | {"source": "range"}
+        tyre = TyreConfig.build(values)
+        self.profile = ProfileStage(ProfileConfig.build(values))
+        self.envelope = EnvelopeStage(tyre)
+        self.response = ResponseStage(tyre)
+        self.efficiency = EfficiencyStage(tyre)
+        self.rejected: Counter = Counter()
+
+    TOPICS = ("range", "odom", "tyre_pressure", "joint_states")  # what the graph subscribes to
+
+    def feed(self, topic: str, msg: Any, now: float) -> list[tuple[str, Frame]] | None:
+        """One input message at time ``now`` [s]; the frames it produced (or None)."""
+        try:
+            if topic == "range":
+                stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                frame = self.profile.on_range(stamp, float(msg.range), float(msg.min_range), float(msg.max_range), now)
+                return None if frame is None else self._downstream(frame, now)
+            if topic == "odom":
+                v = msg.twist.twist.linear
+                self.profile.on_odom(math.hypot(v.x, v.y), now, _stamp(msg))
+            elif topic == "joint_states":
+                self.efficiency.on_joints(list(msg.name), list(msg.velocity), list(msg.effort), now, _stamp(msg))
+            elif topic == "tyre_pressure":
+                self.envelope.on_pressure(float(msg.fluid_pressure), now, _stamp(msg))
+        except RoughtracError as exc:
+            self.rejected[topic] += 1
+            self.last_rejection = f"{topic}: {exc}"
+        return None
+
+    def _downstream(self, profile: Frame, now: float) -> list[tuple[str, Frame]]:
+        enveloped = self.envelope.process(profile, now)
+        response = self.response.process(enveloped)
+        _, state = self.efficiency.process(response, now)
+        return [("roughness/profile_psd", profile), ("roughness/enveloped_psd", enveloped),
+                ("roughness/response_psd", response), ("traction/state", state)]
+
+
+def _stamp(msg: Any) -> float:
+    """Header stamp [s] of a message."""
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+class Progress:
+    """A one-line progress bar on a terminal (silent elsewhere)."""
+
+    def __init__(self, total: int, stream: TextIO = sys.stderr, enabled: bool | None = None) -> None:
+        self.total, self.stream = max(total, 1), stream
+        self.enabled = stream.isatty() if enabled is None else enabled
+        self._last = 0.0
+        self._start = time.perf_counter()
+
+    def update(self, done: int) -> None:
+        """Redraw at most ten times a second."""
+        now = time.perf_counter()
+        if not self.enabled or now - self._last < 0.1:
+            return
+        self._last = now
+        share = min(done / self.total, 1.0)
+        bar = "#" * int(30 * share)
+        rate = done / max(now - self._start, 1e-9)
+        self.stream.write(f"\rreplay [{bar:<30}] {share * 100:5.1f} %  {done}/{self.total} msgs  {rate:,.0f} msg/s")
+        self.stream.flush()
+
+    def close(self) -> None:
+        """End the line."""
+        if self.enabled:
+            self.update(self.total)
+            self.stream.write("\n")
+
+
+def frame_message(store: Any, frame: Frame) -> Any:
+    """A rosbags std_msgs/Float64MultiArray of ``frame`` (the codec's wire layout)."""
+    dims, offset, data = frames.to_arrays(frame)
+    layout = build(store, "std_msgs/msg/MultiArrayLayout", data_offset=offset,
+                   dim=[build(store, "std_msgs/msg/MultiArrayDimension", label=l, size=s, stride=st) for l, s, st in dims])
+    return build(store, "std_msgs/msg/Float64MultiArray", layout=layout, data=np.asarray(data, dtype=np.float64))
+
+
+def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, Any], progress: bool | None = None,
+                   overwrite: bool = False) -> ReplayResult:
+    """Run the chain over ``bag``; write frames and estimates to ``out`` (MCAP) unless None."""
+    chain = Chain(values)
+    result = ReplayResult()
+    with BagReader(bag, {t: INPUT_TYPES[t] for t in Chain.TOPICS}) as reader:
+        reader.require(["range"])
+        result.bag_seconds = reader.duration_s
+        writer = BagWriter(out, "mcap", overwrite=overwrite) if out is not None else None
+        bar = Progress(reader.message_count, enabled=progress)
+        start = time.perf_counter()
+        try:
+            for i, m in enumerate(reader.messages()):
+                now = m.time_ns * 1e-9
+                produced = chain.feed(m.topic, m.msg, now)
+                result.messages += 1
+                if produced:
+                    state = produced[-1][1]
+                    result.estimates.append(Estimate(m.time_ns, int(state.header["sequence"]), state.values["eta_n"], state))
+                    if writer is not None:
+                        for topic, frame in produced:
+                            writer.write(f"/{topic}", OUTPUT_TOPICS[topic], m.time_ns, frame_message(writer.store, frame))
+                        writer.write("/traction/eta_n", OUTPUT_TOPICS["traction/eta_n"], m.time_ns,
+                                     build(writer.store, "std_msgs/msg/Float64", data=float(state.values["eta_n"])))
+                if i % 2000 == 0:
+                    bar.update(i)
+        except BaseException:
+            if writer is not None:
+                writer.abort()
+            raise
+        result.wall_seconds = time.perf_counter() - start
+        bar.close()
+        if writer is not None:
+            result.output = writer.close()
+    result.rejected = chain.rejected
+    result.dropped_readings = chain.profile.dropped_readings
+    return result

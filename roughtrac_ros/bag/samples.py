@@ -1,0 +1,156 @@
+"""Sample vehicle runs for bags/: the time-domain simulator rolled over the thesis's test surfaces,
+turned into the messages a vehicle stack publishes, with sensor noise and rates.
+
+Every run is reproducible from the seed: ``python bags/make_samples.py`` rewrites them byte for byte.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..model.iso8608 import go_of_class
+from ..model.response import FrequencyBand
+from ..model.road import PowerLawRoad, SineRoad
+from ..model.simulate import simulate
+from ..model.traction import OperatingPoint
+from ..model.tyre import Tyre
+from .io import INPUT_TYPES, BagWriter, build
+
+START_NS = 1_700_000_000_000_000_000  # a fixed epoch, so the bags do not depend on when they were made
+RATES = {"range": 250.0, "odom": 20.0, "joint_states": 50.0, "tyre_pressure": 10.0, "drawbar": 100.0}  # Hz
+NOISE = {"range": 0.5e-3, "speed": 0.005, "wheel": 0.003, "effort": 2.0, "pressure": 300.0, "drawbar": 5.0}
+DROPOUT = 0.002  # share of ranger readings with no echo (reported beyond max_range)
+SENSOR_HEIGHT = 0.5  # m, ranger above the ground
+RANGE_LIMITS = (0.05, 2.0)  # m
+# The thesis's test surfaces (Table 7.2) and sine (0.04 m peak to peak, 0.8 m).
+SURFACES = {
+    "flat": PowerLawRoad(6e-7, 1.5, label="flat"),
+    "rough1": PowerLawRoad(6e-6, 1.6, label="rough1"),
+    "rough2": PowerLawRoad(5e-5, 1.8, label="rough2"),
+    "sine": SineRoad(0.02, 0.8),
+    "classE": PowerLawRoad(go_of_class("E"), 2.0, label="ISO class E"),
+    "classD": PowerLawRoad(go_of_class("D"), 2.0, label="ISO class D"),
+}
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A stretch at constant operating point."""
+
+    duration: float  # s
+    speed: float  # m/s
+    pressure: float  # Pa
+    slip: float = 0.2
+
+
+@dataclass(frozen=True)
+class Run:
+    """One sample bag."""
+
+    name: str
+    surface: str
+    segments: tuple[Segment, ...]
+    storage: str = "mcap"
+    seed: int = 0
+    notes: str = field(default="", compare=False)
+
+
+RUNS = (
+    Run("flat_310kPa_3mps", "flat", (Segment(20, 3.0, 310.3e3),), seed=1),
+    Run("flat_34kPa_3mps", "flat", (Segment(20, 3.0, 34.5e3),), storage="sqlite3", seed=2),
+    Run("rough1_310kPa_3mps", "rough1", (Segment(20, 3.0, 310.3e3),), seed=3),
+    Run("rough1_34kPa_3mps", "rough1", (Segment(20, 3.0, 34.5e3),), seed=4),
+    Run("rough2_310kPa_3mps", "rough2", (Segment(20, 3.0, 310.3e3),), seed=5),
+    Run("rough2_34kPa_3mps", "rough2", (Segment(20, 3.0, 34.5e3),), storage="sqlite3", seed=6),
+    Run("rough2_138kPa_2mps", "rough2", (Segment(20, 2.0, 137.9e3),), seed=7),
+    Run("rough2_138kPa_5mps", "rough2", (Segment(16, 5.0, 137.9e3),), seed=8),
+    Run("sine_310kPa_3mps", "sine", (Segment(20, 3.0, 310.3e3),), seed=9),
+    Run("sine_34kPa_3mps", "sine", (Segment(20, 3.0, 34.5e3),), seed=10),
+    Run("classE_138kPa_5mps", "classE", (Segment(16, 5.0, 137.9e3),), seed=11),
+    Run("change_classD", "classD", (Segment(12, 3.0, 310.3e3), Segment(10, 6.0, 137.9e3)), seed=12,
+        notes="speed 3 → 6 m/s and pressure 310.3 → 137.9 kPa at 12 s"),
+)
+
+
+def _ticks(t0: float, t1: float, rate: float) -> np.ndarray:
+    return np.arange(np.ceil(t0 * rate), np.ceil(t1 * rate)) / rate
+
+
+def write_run(run: Run, directory: Path, tyre: Tyre | None = None, overwrite: bool = True) -> Path:
+    """Simulate ``run`` and write it as a bag in ``directory``; returns the bag's path."""
+    tyre = tyre or Tyre()
+    rng = np.random.default_rng(run.seed)
+    road = SURFACES[run.surface]
+    messages: list[tuple[int, int, str, object]] = []  # (time ns, order, topic, message)
+    t_start, x_start, angle = 0.0, 0.0, 0.0
+    out = BagWriter(directory / run.name, run.storage, overwrite=overwrite)
+    store = out.store
+
+    def make(topic_or_type: str, **fields: object) -> object:
+        return build(store, INPUT_TYPES.get(topic_or_type, topic_or_type), **fields)
+
+    def header(t: float, frame: str):
+        ns = START_NS + int(round(t * 1e9))
+        stamp = make("builtin_interfaces/msg/Time", sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        return make("std_msgs/msg/Header", stamp=stamp, frame_id=frame), ns
+
+    for k, seg in enumerate(run.segments):
+        op = OperatingPoint(seg.pressure, seg.speed, seg.slip)
+        # A real road has texture far beyond the prediction band: up to 20 c/m here.
+        texture = FrequencyBand(0.1, 20.0 * seg.speed)
+        sim = simulate(road, op, tyre, duration=seg.duration + 1.0, seed=run.seed * 100 + k, band=texture)
+        state = tyre.at(seg.pressure)
+        t_sim = sim.t - sim.t[0]
+        end = t_start + seg.duration
+
+        def at(series: np.ndarray, t: np.ndarray) -> np.ndarray:
+            return np.interp(t - t_start, t_sim, series)
+
+        for t in _ticks(t_start, end, RATES["range"]):
+            r = SENSOR_HEIGHT - at(sim.y1, t) + rng.normal(0.0, NOISE["range"])
+            if rng.random() < DROPOUT:
+                r = RANGE_LIMITS[1] + 1.0  # no echo
+            h, ns = header(t, "range_link")
+            msg = make("range", header=h, radiation_type=0, field_of_view=0.1, min_range=RANGE_LIMITS[0],
+                       max_range=RANGE_LIMITS[1], range=float(r), variance=NOISE["range"] ** 2)
+            messages.append((ns, 1, "range", msg))
+        omega = float(seg.speed / (state.rolling_radius * (1.0 - seg.slip)))
+        torque = float(op.drive_torque())
+        for t in _ticks(t_start, end, RATES["odom"]):
+            h, ns = header(t, "odom")
+            odom = make("odom", header=h, child_frame_id="base_link")
+            odom.pose.pose.position.x = x_start + seg.speed * (t - t_start)
+            odom.pose.pose.orientation.w = 1.0
+            odom.twist.twist.linear.x = seg.speed * (1.0 + rng.normal(0.0, NOISE["speed"]))
+            messages.append((ns, 0, "odom", odom))
+        for t in _ticks(t_start, end, RATES["joint_states"]):
+            h, ns = header(t, "")
+            w = omega * (1.0 + rng.normal(0.0, NOISE["wheel"]))
+            messages.append((ns, 0, "joint_states", make("joint_states",
+                header=h, name=["wheel"], position=np.array([angle + omega * (t - t_start)]),
+                velocity=np.array([w]), effort=np.array([torque + rng.normal(0.0, NOISE["effort"])]))))
+        for t in _ticks(t_start, end, RATES["tyre_pressure"]):
+            h, ns = header(t, "wheel")
+            messages.append((ns, 0, "tyre_pressure", make("tyre_pressure",
+                header=h, fluid_pressure=seg.pressure + rng.normal(0.0, NOISE["pressure"]), variance=NOISE["pressure"] ** 2)))
+        for t in _ticks(t_start, end, RATES["drawbar"]):
+            h, ns = header(t, "base_link")
+            pull = float(at(sim.dbp, t) + rng.normal(0.0, NOISE["drawbar"]))
+            wrench = make("geometry_msgs/msg/Wrench", force=make("geometry_msgs/msg/Vector3", x=pull))
+            messages.append((ns, 2, "drawbar", make("drawbar", header=h, wrench=wrench)))
+        x_start += seg.speed * seg.duration
+        angle += omega * seg.duration
+        t_start = end
+    messages.sort(key=lambda m: (m[0], m[1], m[2]))
+    with out:
+        for ns, _, topic, msg in messages:
+            out.write(f"/{topic}", INPUT_TYPES[topic], ns, msg)  # absolute names, as ros2 bag records them
+    return out.path
+
+
+def write_all(directory: Path) -> list[Path]:
+    """Regenerate every sample run."""
+    return [write_run(run, directory) for run in RUNS]

@@ -1,0 +1,132 @@
+"""Every parameter of the graph — name, default, description with unit, range — in one ROS-free
+table. The nodes declare them with these descriptors (nodes/params.py); the offline replay and the
+CLI read them from here, so one YAML file configures all of them the same way."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .model.errors import RoughtracError
+from .model.iso8608 import CLASSES
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A parameter: default, description (with unit) and range."""
+
+    default: Any
+    description: str
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[str, ...] | None = None
+
+    def coerce(self, name: str, value: Any) -> Any:
+        """``value`` as this parameter's type, or raise naming the parameter."""
+        kind = type(self.default)
+        try:
+            if kind is bool:
+                if isinstance(value, str):
+                    if value.lower() not in ("true", "false"):
+                        raise ValueError(value)
+                    return value.lower() == "true"
+                return bool(value)
+            out = kind(value)
+        except (TypeError, ValueError):
+            raise RoughtracError(f"parameter {name} must be a {kind.__name__}, got {value!r}") from None
+        if self.low is not None and not self.low <= out <= self.high:
+            raise RoughtracError(f"parameter {name} = {out!r} is outside [{self.low:g}, {self.high:g}]")
+        if self.choices is not None and out not in self.choices:
+            raise RoughtracError(f"parameter {name} = {out!r} is not one of {', '.join(repr(c) for c in self.choices)}")
+        return out
+
+
+TYRE = {
+    "inflation_pressure": Spec(137.9e3, "tyre inflation pressure [Pa] (fallback when tyre_pressure is absent or stale)", 1e3, 2e6),
+    "tyre_mass": Spec(200.0, "mass carried by the wheel [kg] (static load N = m g)", 0.1, 1e5),
+    "tyre_radius": Spec(0.374, "undeflected tyre radius r_o [m]", 0.05, 5.0),
+    "tyre_section_height": Spec(0.17, "tyre section height H [m]", 0.01, 2.0),
+    "tyre_stiffness": Spec(0.0, "vertical stiffness k_T [N/m]; 0 = eq. 6.2 law of the 7:00 R16 XCL", 0.0, 1e9),
+    "tyre_damping_ratio": Spec(0.0, "damping ratio zeta [1]; 0 = eq. 6.4 law", 0.0, 10.0),
+    "tyre_contact_coefficient": Spec(0.0, "contact-length coefficient q [m/N^0.5]; 0 = eq. 6.3 law", 0.0, 1.0),
+    "tyre_recovery_constant": Spec(7.0, "A in xi = 1 - exp(-A D/H): 7 radial, 15 bias [1]", 0.01, 100.0),
+}
+ENVELOPE = {
+    "envelope": Spec("rect", "enveloping filter: rect (contact length), exp (eq. 3.6) or none", choices=("rect", "exp", "none")),
+    "envelope_a": Spec(0.0, "exponential envelope a [c/m]; 0 = Table 7.3", 0.0, 1e3),
+    "envelope_b": Spec(0.0, "exponential envelope b [1]; 0 = Table 7.3", 0.0, 20.0),
+}
+BAND = {
+    "band_low": Spec(0.1, "low edge of the prediction band [Hz] (eq. 5.8)", 1e-3, 1e3),
+    "band_high": Spec(20.0, "high edge of the prediction band [Hz] (eq. 5.8)", 1e-2, 1e4),
+    "band_bins": Spec(200, "quadrature points over the band [1]", 2, 100000),
+}
+COMMON = {
+    "stale_timeout": Spec(0.5, "an input older than this falls back to its parameter [s]", 0.01, 3600.0),
+    "diagnostics_period": Spec(1.0, "period of /diagnostics reports [s]", 0.05, 60.0),
+}
+OPERATING = {
+    "speed": Spec(5.0, "travel speed V [m/s] (fallback when odom is absent or stale)", 0.01, 100.0),
+    "slip": Spec(0.2, "wheel slip [1] (fallback when joint_states is absent or stale)", 0.0, 0.99),
+    "torque": Spec(0.0, "drive torque [N m] (fallback); 0 = the torque-slip model", 0.0, 1e6),
+    "wheel_joint": Spec("wheel", "joint in joint_states whose velocity [rad/s] and effort [N m] drive the wheel"),
+}
+PROFILE = {
+    "source": Spec("synthetic", "profile source: synthetic, file or range", choices=("synthetic", "file", "range")),
+    "synthetic_mode": Spec("analytic", "synthetic road as its exact PSD (analytic) or as a generated profile measured window by window (profile)", choices=("analytic", "profile")),
+    "road_class": Spec("", "ISO 8608 class A..H (geometric mean, n = 2), 'smooth', or '' to use road_go/road_n", choices=("",) + tuple(CLASSES) + ("smooth",)),
+    "road_go": Spec(4e-6, "roughness Go of S = Go Omega^-n [m^3] (used when road_class is '')", 1e-12, 1.0),
+    "road_n": Spec(2.0, "slope n of S = Go Omega^-n [1]", 0.5, 5.0),
+    "sine_amplitude": Spec(0.0, "sine road amplitude h, half peak-to-peak [m]; > 0 selects a sine road", 0.0, 1.0),
+    "sine_wavelength": Spec(0.8, "sine road wavelength [m]", 0.01, 100.0),
+    "seed": Spec(0, "random seed of a generated synthetic profile [1]", 0, 2**31 - 1),
+    "profile_file": Spec("", "CSV (heights or x,height) or NPY profile for source 'file' [m]"),
+    "profile_dx": Spec(0.0, "sample spacing of profile_file [m]; 0 = from its x column", 0.0, 10.0),
+    "publish_rate": Spec(10.0, "profile windows per second for synthetic and file sources [Hz]", 0.01, 1000.0),
+    "window_length": Spec(20.0, "length of a profile window [m]", 0.1, 1e4),
+    "window_overlap": Spec(0.75, "overlap of consecutive windows [1]", 0.0, 0.95),
+    "grid_dx": Spec(0.005, "distance grid of the ranger profile [m]", 1e-4, 1.0),
+    "fit_low": Spec(0.0, "low edge of the Go, n fit band [c/m]; 0 = automatic", 0.0, 100.0),
+    "fit_high": Spec(0.0, "high edge of the Go, n fit band [c/m]; 0 = automatic", 0.0, 1000.0),
+}
+
+ALL = TYRE | ENVELOPE | BAND | COMMON | OPERATING | PROFILE
+
+
+def defaults() -> dict[str, Any]:
+    """Every parameter at its default."""
+    return {name: spec.default for name, spec in ALL.items()}
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """``name:=value`` (as ``--ros-args -p``) or ``name=value``, typed by the parameter's spec."""
+    sep = ":=" if ":=" in text else "="
+    if sep not in text:
+        raise RoughtracError(f"parameter assignment {text!r} is not name:=value")
+    name, raw = (part.strip() for part in text.split(sep, 1))
+    if name not in ALL:
+        raise RoughtracError(f"unknown parameter {name!r}")
+    raw = raw.strip("'\"")
+    return name, ALL[name].coerce(name, raw)
+
+
+def load_params_file(path: str | Path, node: str | None = None) -> dict[str, Any]:
+    """Parameters for ``node`` from a ROS 2 params YAML (``/**`` and the node's own section)."""
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise RoughtracError(f"params file {path} does not exist")
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise RoughtracError(f"params file {path} is not YAML: {exc}") from exc
+    values: dict[str, Any] = {}
+    for section, body in raw.items():
+        name = str(section).rsplit("/", 1)[-1]
+        if name in ("**", "*") or name == node:
+            for key, value in ((body or {}).get("ros__parameters") or {}).items():
+                if key in ALL:
+                    values[key] = ALL[key].coerce(key, value)
+    return values

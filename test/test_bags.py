@@ -1,0 +1,252 @@
+"""Bags: sample runs, offline replay against the model, output bags, bad bags, CDR fast path."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rosbags")
+
+from roughtrac_ros import frames  # noqa: E402
+from roughtrac_ros.bag import cdr  # noqa: E402
+from roughtrac_ros.bag.io import INPUT_TYPES, BagError, BagReader, BagWriter, build, typestore  # noqa: E402
+from roughtrac_ros.bag.replay import Chain, replay_offline  # noqa: E402
+from roughtrac_ros.bag.samples import RUNS, SURFACES, write_run  # noqa: E402
+from roughtrac_ros.cli import main  # noqa: E402
+from roughtrac_ros.model import OperatingPoint, predict  # noqa: E402
+from roughtrac_ros.parameters import defaults  # noqa: E402
+
+BAGS = Path(__file__).resolve().parents[1] / "bags"
+# Scatter of 20 m windows (stated in bags/README.md): the mean of a run within 0.012 of
+# `roughtrac predict` at its operating point, every window within 0.05.
+MEAN_TOL, WINDOW_TOL = 0.012, 0.05
+
+
+def digest(path: Path) -> dict[str, str]:
+    return {f.name: hashlib.sha256(f.read_bytes()).hexdigest() for f in sorted(path.iterdir())}
+
+
+@pytest.fixture(scope="module")
+def replays():
+    return {run.name: replay_offline(BAGS / run.name, None, defaults()) for run in RUNS}
+
+
+def test_samples_are_small_documented_and_in_both_storages():
+    total = sum(f.stat().st_size for f in BAGS.rglob("*") if f.is_file())
+    assert total < 20 * 2**20
+    readme = (BAGS / "README.md").read_text()
+    for run in RUNS:
+        assert (BAGS / run.name / "metadata.yaml").exists() and run.name in readme
+    assert {run.storage for run in RUNS} == {"mcap", "sqlite3"}
+    assert {run.surface for run in RUNS} >= {"flat", "rough1", "rough2", "sine", "classE"}
+    assert len({seg.pressure for run in RUNS for seg in run.segments}) >= 2
+
+
+@pytest.mark.parametrize("name", ["rough1_34kPa_3mps", "flat_34kPa_3mps"])  # one MCAP, one sqlite3
+def test_samples_regenerate_byte_for_byte(tmp_path, name):
+    run = next(r for r in RUNS if r.name == name)
+    assert digest(write_run(run, tmp_path)) == digest(BAGS / name)
+
+
+def test_sample_bags_hold_the_vehicle_topics():
+    with BagReader(BAGS / "rough2_310kPa_3mps") as bag:
+        assert {c.topic: c.msgtype for c in bag.connections.values()} == {f"/{t}": m for t, m in INPUT_TYPES.items()}
+        assert 19.0 < bag.duration_s <= 20.0
+
+
+@pytest.mark.parametrize("run", [r for r in RUNS if len(r.segments) == 1], ids=lambda r: r.name)
+def test_replay_matches_predict_within_the_stated_scatter(replays, run):
+    seg = run.segments[0]
+    ref = predict(SURFACES[run.surface], OperatingPoint(seg.pressure, seg.speed, seg.slip)).eta_n
+    eta = np.array([e.eta_n for e in replays[run.name].estimates])
+    assert eta.size >= 4
+    assert abs(eta.mean() - ref) <= MEAN_TOL
+    assert np.all(np.abs(eta - ref) <= WINDOW_TOL)
+    for e in replays[run.name].estimates:  # the operating point came from the bag's vehicle topics
+        assert e.state.values["speed"] == pytest.approx(seg.speed, rel=0.03)
+        assert e.state.values["inflation_pressure"] == pytest.approx(seg.pressure, abs=1500.0)  # 5σ of the gauge
+        assert e.state.values["slip"] == pytest.approx(seg.slip, abs=0.02)
+
+
+def test_mid_run_change_shows_within_one_window(replays):
+    run = next(r for r in RUNS if r.name == "change_classD")
+    first, second = run.segments
+    t_change = 1.7e9 + first.duration
+    est = replays[run.name].estimates
+    after = [e for e in est if e.time > t_change]
+    before = [e for e in est if e.time <= t_change]
+    assert before and after
+    new_op = predict(SURFACES[run.surface], OperatingPoint(second.pressure, second.speed, second.slip)).eta_n
+    old_op = predict(SURFACES[run.surface], OperatingPoint(first.pressure, first.speed, first.slip)).eta_n
+    assert abs(np.mean([e.eta_n for e in before]) - old_op) <= MEAN_TOL
+    nxt = after[0]  # the first window completed after the change already works at the new point
+    assert nxt.state.values["speed"] == pytest.approx(second.speed, rel=0.03)
+    assert nxt.state.values["inflation_pressure"] == pytest.approx(second.pressure, abs=1500.0)
+    window_time = defaults()["window_length"] / second.speed
+    settled = [e for e in after if e.time > t_change + window_time]
+    assert settled and all(abs(e.eta_n - new_op) <= WINDOW_TOL for e in settled)
+
+
+def test_output_bag_holds_frames_stamped_with_input_time(tmp_path):
+    out = tmp_path / "out"
+    result = replay_offline(BAGS / "sine_34kPa_3mps", out, defaults())
+    assert result.output == out and not list(tmp_path.glob(".*partial*"))
+    with BagReader(out, expected={}) as bag:
+        assert {c.topic for c in bag.connections.values()} == {"/roughness/profile_psd", "/roughness/enveloped_psd",
+                                                               "/roughness/response_psd", "/traction/state", "/traction/eta_n"}
+        assert next(out.glob("*.mcap"))  # MCAP, for Foxglove and PlotJuggler
+        states = [(m.time_ns, m.msg) for m in bag.messages() if m.topic == "traction/state"]
+        etas = [m.msg.data for m in bag.messages() if m.topic == "traction/eta_n"]
+    assert len(states) == len(result.estimates) == len(etas)
+    for (time_ns, msg), est, eta in zip(states, result.estimates, etas):
+        decoded = frames.decode(msg, "traction_state")
+        assert time_ns == est.time_ns
+        assert decoded.values["eta_n"] == est.eta_n == eta
+
+
+def test_a_crash_leaves_no_half_bag(tmp_path, monkeypatch):
+    def boom(self, *a, **k):
+        raise RuntimeError("simulated crash")
+
+    monkeypatch.setattr(Chain, "_downstream", boom)
+    with pytest.raises(RuntimeError):
+        replay_offline(BAGS / "flat_310kPa_3mps", tmp_path / "out", defaults())
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_replay_summary(tmp_path, capsys):
+    code = main(["replay", str(BAGS / "rough2_34kPa_3mps"), "-o", str(tmp_path / "r"), "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and out["road_class"] == "E" and out["windows"] == 8
+    assert (tmp_path / "r" / "metadata.yaml").exists()
+    code = main(["replay", str(BAGS / "rough2_34kPa_3mps"), "-o", str(tmp_path / "r")])
+    assert code == 2 and "exists" in capsys.readouterr().err  # never clobbers without --overwrite
+
+
+def test_replay_takes_parameters_like_the_nodes(capsys):
+    main(["replay", str(BAGS / "rough2_34kPa_3mps"), "--no-output", "--json", "-p", "envelope:=none"])
+    none = json.loads(capsys.readouterr().out)["eta_n_mean"]
+    main(["replay", str(BAGS / "rough2_34kPa_3mps"), "--no-output", "--json"])
+    rect = json.loads(capsys.readouterr().out)["eta_n_mean"]
+    assert none < rect  # without the tyre's enveloping the road looks rougher
+
+
+# ------------------------------------------------------------------------------- bad bags
+def _bag_with(tmp_path: Path, name: str, topics: dict[str, str], count: int = 3) -> Path:
+    store = typestore()
+    with BagWriter(tmp_path / name) as w:
+        for topic, msgtype in topics.items():
+            w.connection(topic, msgtype)
+            for i in range(count):
+                w.write(topic, msgtype, 10**9 + i, build(store, msgtype))
+    return tmp_path / name
+
+
+def _text_file(tmp_path: Path) -> Path:
+    path = tmp_path / "x.bag"
+    path.write_text("hello")
+    return path
+
+
+def _plain_dir(tmp_path: Path) -> Path:
+    (tmp_path / "d").mkdir()
+    return tmp_path / "d"
+
+
+def _truncated(tmp_path: Path) -> Path:
+    bag = tmp_path / "trunc"
+    shutil.copytree(BAGS / "rough1_310kPa_3mps", bag)
+    f = next(bag.glob("*.mcap"))
+    f.write_bytes(f.read_bytes()[: f.stat().st_size // 2])
+    return bag
+
+
+def _corrupt(tmp_path: Path) -> Path:
+    bag = tmp_path / "corrupt"
+    shutil.copytree(BAGS / "rough1_310kPa_3mps", bag)
+    f = next(bag.glob("*.mcap"))
+    data = bytearray(f.read_bytes())
+    data[2000:60000] = b"\xff" * 58000  # overwrite records and their lengths
+    f.write_bytes(bytes(data))
+    return bag
+
+
+BAD = {
+    "missing": (lambda tmp: tmp / "nope", "does not exist"),
+    "unknown storage": (_text_file, "unknown storage"),
+    "no metadata": (_plain_dir, "without metadata.yaml"),
+    "truncated": (_truncated, "truncated or corrupt"),
+    "corrupt": (_corrupt, "bag"),
+    "wrong type": (lambda tmp: _bag_with(tmp, "wt", {"range": "std_msgs/msg/String"}), "has type std_msgs/msg/String"),
+    "absent topic": (lambda tmp: _bag_with(tmp, "at", {"odom": "nav_msgs/msg/Odometry"}), "has no range topic"),
+    "empty": (lambda tmp: _bag_with(tmp, "em", {"range": "sensor_msgs/msg/Range"}, count=0), "empty"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_bad_bags_one_line_and_exit_2(tmp_path, capsys, case):
+    make, words = BAD[case]
+    path = make(tmp_path)
+    code = main(["replay", str(path), "-o", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.count("\n") == 1 and err.startswith("roughtrac: error:") and words in err
+    assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out.partial"))
+
+
+# ------------------------------------------------------------------------------- CDR fast path
+def test_fast_readers_agree_with_rosbags_on_the_samples():
+    with BagReader(BAGS / "change_classD") as bag:
+        store = bag._reader
+        checked = set()
+        for con, _, raw in bag.raw():
+            if con.msgtype not in cdr.READERS:
+                continue
+            fast, full = cdr.READERS[con.msgtype](raw), store.deserialize(raw, con.msgtype)
+            assert (fast.header.stamp.sec, fast.header.stamp.nanosec) == (full.header.stamp.sec, full.header.stamp.nanosec)
+            topic = con.topic.lstrip("/")
+            if topic == "range":
+                assert (fast.range, fast.min_range, fast.max_range) == (full.range, full.min_range, full.max_range)
+                assert (fast.header.stamp.sec, fast.header.stamp.nanosec) == (full.header.stamp.sec, full.header.stamp.nanosec)
+            elif topic == "odom":
+                assert (fast.twist.twist.linear.x, fast.twist.twist.linear.y) == (full.twist.twist.linear.x, full.twist.twist.linear.y)
+            elif topic == "joint_states":
+                assert fast.name == list(full.name) and fast.velocity == list(full.velocity) and fast.effort == list(full.effort)
+            else:
+                assert fast.fluid_pressure == full.fluid_pressure
+            checked.add(topic)
+    assert checked == {"range", "odom", "joint_states", "tyre_pressure"}
+
+
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+names = st.text(alphabet="abcdefgh_/", min_size=0, max_size=13)
+
+
+@given(names, names, st.lists(st.tuples(names, st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)), max_size=4),
+       st.floats(0.0, 10.0, width=32), st.floats(-50.0, 50.0))
+def test_fast_readers_follow_cdr_alignment(frame_id, child, joints, value, vx):
+    store = typestore()
+    time_t = build(store, "builtin_interfaces/msg/Time", sec=12, nanosec=34)
+    header = build(store, "std_msgs/msg/Header", stamp=time_t, frame_id=frame_id)
+    rng = build(store, "sensor_msgs/msg/Range", header=header, range=value, min_range=0.01, max_range=20.0)
+    got = cdr.read_range(store.serialize_cdr(rng, "sensor_msgs/msg/Range"))
+    assert (got.range, got.header.stamp.sec, got.header.stamp.nanosec) == (np.float32(value), 12, 34)
+    odom = build(store, "nav_msgs/msg/Odometry", header=header, child_frame_id=child)
+    odom.twist.twist.linear.x = vx
+    assert cdr.read_odometry(store.serialize_cdr(odom, "nav_msgs/msg/Odometry")).twist.twist.linear.x == vx
+    js = build(store, "sensor_msgs/msg/JointState", header=header, name=[j[0] for j in joints],
+               position=np.zeros(len(joints)), velocity=np.array([j[1] for j in joints]), effort=np.array([j[2] for j in joints]))
+    got = cdr.read_joint_state(store.serialize_cdr(js, "sensor_msgs/msg/JointState"))
+    assert got.name == [j[0] for j in joints] and got.velocity == [j[1] for j in joints] and got.effort == [j[2] for j in joints]
+
+
+def test_big_endian_data_goes_to_rosbags():
+    assert cdr.fast_reader("sensor_msgs/msg/Range", b"\x00\x00\x00\x00") is None
+    assert cdr.fast_reader("std_msgs/msg/String", b"\x00\x01\x00\x00") is None

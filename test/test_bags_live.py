@@ -1,0 +1,127 @@
+"""Bags over real DDS: live replay into the node graph on use_sim_time, and recording."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rosbags")
+from ros_helpers import Graph, Probe  # noqa: E402  (skips without rclpy)
+
+from sensor_msgs.msg import Range  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from roughtrac_ros import frames  # noqa: E402
+from roughtrac_ros.bag.io import BagReader  # noqa: E402
+from roughtrac_ros.bag.replay import replay_offline  # noqa: E402
+from roughtrac_ros.bag.samples import Run, Segment, write_run  # noqa: E402
+from roughtrac_ros.nodes.common import FRAME_QOS  # noqa: E402
+from roughtrac_ros.nodes.efficiency_estimator import EfficiencyEstimator  # noqa: E402
+from roughtrac_ros.nodes.enveloping_filter import EnvelopingFilter  # noqa: E402
+from roughtrac_ros.nodes.profile_publisher import ProfilePublisher  # noqa: E402
+from roughtrac_ros.nodes.tyre_response import TyreResponse  # noqa: E402
+from roughtrac_ros.parameters import defaults  # noqa: E402
+
+CLI = [sys.executable, "-m", "roughtrac_ros.cli"]
+
+
+@pytest.fixture(scope="module")
+def short_bag(tmp_path_factory):
+    return write_run(Run("live_rough2", "rough2", (Segment(9.0, 4.0, 137.9e3),), seed=21), tmp_path_factory.mktemp("bags"))
+
+
+def graph_on_sim_time(graph: Graph) -> Probe:
+    for cls in (ProfilePublisher, EnvelopingFilter, TyreResponse, EfficiencyEstimator):
+        graph.add(cls, use_sim_time=True, **({"source": "range"} if cls is ProfilePublisher else {}))
+    probe = Probe(graph.context)
+    probe.listen(Float64MultiArray, "traction/state", FRAME_QOS)
+    graph.nodes.append(probe)
+    graph.executor.add_node(probe)
+    return probe
+
+
+def test_live_replay_gives_the_offline_eta_n_series(short_bag):
+    offline = replay_offline(short_bag, None, defaults())
+    assert len(offline.estimates) >= 4
+    graph = Graph()
+    try:
+        probe = graph_on_sim_time(graph)
+        proc = subprocess.Popen(CLI + ["replay", str(short_bag), "--live", "--rate", "2", "--wait", "15"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        graph.spin_until(lambda: proc.poll() is not None, 60.0)
+        graph.spin_for(1.0)
+        assert proc.returncode == 0, proc.stderr.read()
+        live = {int(s.header["sequence"]): s for s in (frames.decode(m, "traction_state") for m in probe.received["traction/state"])}
+    finally:
+        graph.close()
+    assert sorted(live) == [e.sequence for e in offline.estimates]
+    for est in offline.estimates:
+        got = live[est.sequence]
+        assert got.stamp == est.state.stamp  # the same windows, stamped from the bag
+        # Inputs are taken as they were at each window's stamp, so DDS delivery order cannot
+        # change the answer: the live series is the offline one, to the last bit.
+        assert got.values == est.state.values
+
+
+def test_live_replay_loops_and_the_graph_survives_the_clock_jump(short_bag):
+    graph = Graph()
+    try:
+        probe = graph_on_sim_time(graph)
+        proc = subprocess.Popen(CLI + ["replay", str(short_bag), "--live", "--rate", "4", "--loop", "--wait", "15"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # two passes of a 9 s bag at 4×: the sequence keeps counting while the stamps jump back
+        graph.spin_until(lambda: len(probe.received["traction/state"]) >= 9, 40.0)
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=15)
+        assert proc.returncode == 0
+        states = [frames.decode(m, "traction_state") for m in probe.received["traction/state"]]
+    finally:
+        graph.close()
+    stamps = [s.stamp for s in states]
+    assert any(b < a for a, b in zip(stamps, stamps[1:])), "no second pass seen"
+    assert all(0.0 < s.values["eta_n"] < 1.0 for s in states)
+
+
+def test_record_writes_what_was_published_and_it_replays(tmp_path):
+    out = tmp_path / "rec"
+    graph = Graph()
+    try:
+        probe = Probe(graph.context)
+        graph.nodes.append(probe)
+        graph.executor.add_node(probe)
+        pub = probe.publisher(Range, "range", 100)
+        proc = subprocess.Popen(CLI + ["record", "range", "-o", str(out), "--wait", "20"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert graph.spin_until(lambda: pub.get_subscription_count() > 0, 30.0)
+        sent = 0
+        for i in range(300):
+            msg = Range(min_range=0.05, max_range=2.0, range=0.5 + 0.001 * (i % 7))
+            msg.header.stamp.sec, msg.header.stamp.nanosec = 100 + i // 100, (i % 100) * 10_000_000
+            pub.publish(msg)
+            sent += 1
+            graph.spin_for(0.002)
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        out_text, err = proc.communicate(timeout=20)
+    finally:
+        graph.close()
+    assert proc.returncode == 0, err
+    assert f"recorded {sent} messages" in out_text
+    with BagReader(out, expected={"range": "sensor_msgs/msg/Range"}) as bag:
+        ranges = [m.msg.range for m in bag.messages()]
+    assert len(ranges) == sent
+    assert np.allclose(ranges[:7], [0.5 + 0.001 * i for i in range(7)], atol=1e-7)
+    result = replay_offline(out, None, defaults())  # the recording replays
+    assert result.messages == sent
+
+
+def test_record_names_a_topic_that_never_appears(tmp_path):
+    proc = subprocess.run(CLI + ["record", "nobody_publishes_this", "-o", str(tmp_path / "x"), "--wait", "1"],
+                          capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2 and "nobody_publishes_this" in proc.stderr and proc.stderr.count("\n") == 1
+    assert not (tmp_path / "x").exists()
