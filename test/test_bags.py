@@ -207,18 +207,10 @@ def test_fast_readers_agree_with_rosbags_on_the_samples():
         for con, _, raw in bag.raw():
             if con.msgtype not in cdr.READERS:
                 continue
-            fast, full = cdr.READERS[con.msgtype](raw), store.deserialize(raw, con.msgtype)
-            assert (fast.header.stamp.sec, fast.header.stamp.nanosec) == (full.header.stamp.sec, full.header.stamp.nanosec)
             topic = con.topic.lstrip("/")
-            if topic == "range":
-                assert (fast.range, fast.min_range, fast.max_range) == (full.range, full.min_range, full.max_range)
-                assert (fast.header.stamp.sec, fast.header.stamp.nanosec) == (full.header.stamp.sec, full.header.stamp.nanosec)
-            elif topic == "odom":
-                assert (fast.twist.twist.linear.x, fast.twist.twist.linear.y) == (full.twist.twist.linear.x, full.twist.twist.linear.y)
-            elif topic == "joint_states":
-                assert fast.name == list(full.name) and fast.velocity == list(full.velocity) and fast.effort == list(full.effort)
-            else:
-                assert fast.fluid_pressure == full.fluid_pressure
+            fast, full = cdr.READERS[con.msgtype](raw), cdr.flat(topic, store.deserialize(raw, con.msgtype))
+            for slot in cdr.Reading.__slots__:
+                assert getattr(fast, slot, None) == getattr(full, slot, None), (topic, slot)
             checked.add(topic)
     assert checked == {"range", "odom", "joint_states", "tyre_pressure"}
 
@@ -237,10 +229,10 @@ def test_fast_readers_follow_cdr_alignment(frame_id, child, joints, value, vx):
     header = build(store, "std_msgs/msg/Header", stamp=time_t, frame_id=frame_id)
     rng = build(store, "sensor_msgs/msg/Range", header=header, range=value, min_range=0.01, max_range=20.0)
     got = cdr.read_range(store.serialize_cdr(rng, "sensor_msgs/msg/Range"))
-    assert (got.range, got.header.stamp.sec, got.header.stamp.nanosec) == (np.float32(value), 12, 34)
+    assert (got.range, got.stamp) == (np.float32(value), 12 + 34e-9)
     odom = build(store, "nav_msgs/msg/Odometry", header=header, child_frame_id=child)
     odom.twist.twist.linear.x = vx
-    assert cdr.read_odometry(store.serialize_cdr(odom, "nav_msgs/msg/Odometry")).twist.twist.linear.x == vx
+    assert cdr.read_odometry(store.serialize_cdr(odom, "nav_msgs/msg/Odometry")).vx == vx
     js = build(store, "sensor_msgs/msg/JointState", header=header, name=[j[0] for j in joints],
                position=np.zeros(len(joints)), velocity=np.array([j[1] for j in joints]), effort=np.array([j[2] for j in joints]))
     got = cdr.read_joint_state(store.serialize_cdr(js, "sensor_msgs/msg/JointState"))

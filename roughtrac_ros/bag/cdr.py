@@ -9,7 +9,6 @@ checked against rosbags in the tests. Anything else (big-endian data, other type
 from __future__ import annotations
 
 import struct
-from types import SimpleNamespace
 from typing import Any, Callable
 
 LITTLE_ENDIAN_CDR = (b"\x00\x01", b"\x00\x03")  # CDR_LE, PL_CDR_LE
@@ -34,26 +33,36 @@ def _after_header(body: memoryview) -> int:
     return _string_end(body, 8)
 
 
-def _stamp(body: memoryview) -> SimpleNamespace:
-    return SimpleNamespace(stamp=SimpleNamespace(sec=_I32.unpack_from(body, 0)[0], nanosec=_U32.unpack_from(body, 4)[0]))
+class Reading:
+    """The fields of one message the graph reads, flat; ``stamp`` is the header stamp [s]."""
+
+    __slots__ = ("stamp", "range", "min_range", "max_range", "vx", "vy", "name", "velocity", "effort", "fluid_pressure")
+
+    def __init__(self, stamp: float, **fields: Any) -> None:
+        self.stamp = stamp
+        for key, value in fields.items():
+            setattr(self, key, value)
 
 
-def read_range(data: bytes) -> SimpleNamespace:
+def _stamp(body: memoryview) -> float:
+    return _I32.unpack_from(body, 0)[0] + _U32.unpack_from(body, 4)[0] * 1e-9
+
+
+def read_range(data: bytes) -> Reading:
     """sensor_msgs/msg/Range: header stamp, min_range, max_range, range [m]."""
     body = memoryview(data)[4:]
-    header = _stamp(body)
     pos = _after_header(body) + 1  # radiation_type, uint8
     _fov, low, high, value, _var = _F32x5.unpack_from(body, _align(pos, 4))
-    return SimpleNamespace(header=header, min_range=low, max_range=high, range=value)
+    return Reading(_stamp(body), min_range=low, max_range=high, range=value)
 
 
-def read_odometry(data: bytes) -> SimpleNamespace:
+def read_odometry(data: bytes) -> Reading:
     """nav_msgs/msg/Odometry: twist.twist.linear x, y [m/s]."""
     body = memoryview(data)[4:]
     pos = _string_end(body, _after_header(body))  # child_frame_id
     pos = _align(pos, 8) + 8 * (7 + 36)  # pose (position, orientation) and its covariance
     vx, vy = _F64x2.unpack_from(body, pos)
-    return SimpleNamespace(header=_stamp(body), twist=SimpleNamespace(twist=SimpleNamespace(linear=SimpleNamespace(x=vx, y=vy))))
+    return Reading(_stamp(body), vx=vx, vy=vy)
 
 
 def _doubles(body: memoryview, pos: int) -> tuple[list[float], int]:
@@ -63,7 +72,7 @@ def _doubles(body: memoryview, pos: int) -> tuple[list[float], int]:
     return list(struct.unpack_from(f"<{count}d", body, pos)), pos + 8 * count
 
 
-def read_joint_state(data: bytes) -> SimpleNamespace:
+def read_joint_state(data: bytes) -> Reading:
     """sensor_msgs/msg/JointState: name, velocity [rad/s], effort [N·m]."""
     body = memoryview(data)[4:]
     pos = _align(_after_header(body), 4)
@@ -78,14 +87,28 @@ def read_joint_state(data: bytes) -> SimpleNamespace:
     _position, pos = _doubles(body, pos)
     velocity, pos = _doubles(body, pos)
     effort, pos = _doubles(body, pos)
-    return SimpleNamespace(header=_stamp(body), name=names, velocity=velocity, effort=effort)
+    return Reading(_stamp(body), name=names, velocity=velocity, effort=effort)
 
 
-def read_fluid_pressure(data: bytes) -> SimpleNamespace:
+def read_fluid_pressure(data: bytes) -> Reading:
     """sensor_msgs/msg/FluidPressure: fluid_pressure [Pa]."""
     body = memoryview(data)[4:]
     pressure, _var = _F64x2.unpack_from(body, _align(_after_header(body), 8))
-    return SimpleNamespace(header=_stamp(body), fluid_pressure=pressure)
+    return Reading(_stamp(body), fluid_pressure=pressure)
+
+
+def flat(topic: str, msg: Any) -> Reading:
+    """A Reading from a fully deserialised message (the slow path) of one of the graph's inputs."""
+    if isinstance(msg, Reading):
+        return msg
+    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    if topic == "range":
+        return Reading(stamp, min_range=msg.min_range, max_range=msg.max_range, range=msg.range)
+    if topic == "odom":
+        return Reading(stamp, vx=msg.twist.twist.linear.x, vy=msg.twist.twist.linear.y)
+    if topic == "joint_states":
+        return Reading(stamp, name=list(msg.name), velocity=list(msg.velocity), effort=list(msg.effort))
+    return Reading(stamp, fluid_pressure=msg.fluid_pressure)
 
 
 READERS: dict[str, Callable[[bytes], Any]] = {

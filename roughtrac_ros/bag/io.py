@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 from dataclasses import dataclass
@@ -24,8 +25,9 @@ class BagError(RoughtracError):
     """A bag that cannot be used; the message names the bag and the fault."""
 
 
+@functools.lru_cache(maxsize=1)
 def typestore() -> Any:
-    """The rosbags typestore of ROS 2 Jazzy's standard messages."""
+    """The rosbags typestore of ROS 2 Jazzy's standard messages (built once: it generates code)."""
     try:
         from rosbags.typesys import Stores, get_typestore
     except ImportError as exc:
@@ -139,20 +141,26 @@ class BagReader:
     def messages(self, fast: bool = True) -> Iterator[Message]:
         """Deserialised messages of the expected topics, in log-time order (``fast``: only the fields
         the graph reads, for the types bag.cdr knows; the others fully by rosbags)."""
+        for topic, msgtype, time_ns, msg in self.decoded(fast):
+            yield Message(topic, msgtype, time_ns, msg)
+
+    def decoded(self, fast: bool = True) -> Iterator[tuple[str, str, int, Any]]:
+        """(topic, type, log time [ns], message) tuples: messages() without the wrapper, for hot loops."""
         from .cdr import READERS, fast_reader
 
-        readers: dict[tuple[int, str], Any] = {}  # per connection: the fast reader if its data is little-endian CDR
+        readers: dict[tuple[int, str], Any] = {}  # per connection: (topic, fast reader or None)
         for con, time_ns, raw in self.raw():
-            topic = topic_key(con.topic)
+            key = (con.id, con.topic)
+            entry = readers.get(key)
+            if entry is None:
+                reader = fast_reader(con.msgtype, raw) if fast and con.msgtype in READERS else None
+                entry = readers[key] = (topic_key(con.topic), reader)
+            topic, reader = entry
             try:
-                key = (con.id, con.topic)
-                if key not in readers:
-                    readers[key] = fast_reader(con.msgtype, raw) if fast and con.msgtype in READERS else None
-                reader = readers[key]
                 msg = reader(raw) if reader is not None else self._reader.deserialize(raw, con.msgtype)
             except Exception as exc:
                 raise BagError(f"bag {self.path}: a {topic} message at {time_ns} ns does not decode: {_why(exc)}") from exc
-            yield Message(topic, con.msgtype, time_ns, msg)
+            yield topic, con.msgtype, time_ns, msg
 
     def close(self) -> None:
         """Release the files."""

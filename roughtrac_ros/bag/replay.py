@@ -23,6 +23,7 @@ from ..frames import Frame
 from ..model.errors import RoughtracError
 from ..pipeline import iso_letter
 from ..stages import EfficiencyStage, EnvelopeStage, ProfileConfig, ProfileStage, ResponseStage, TyreConfig
+from .cdr import flat
 from .io import INPUT_TYPES, BagReader, BagWriter, build
 
 OUTPUT_TOPICS = {
@@ -96,19 +97,18 @@ class Chain:
     TOPICS = ("range", "odom", "tyre_pressure", "joint_states")  # what the graph subscribes to
 
     def feed(self, topic: str, msg: Any, now: float) -> list[tuple[str, Frame]] | None:
-        """One input message at time ``now`` [s]; the frames it produced (or None)."""
+        """One input message (a cdr.Reading or a full message) at time ``now`` [s]; the frames it produced."""
+        r = flat(topic, msg)
         try:
             if topic == "range":
-                stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-                frame = self.profile.on_range(stamp, float(msg.range), float(msg.min_range), float(msg.max_range), now)
+                frame = self.profile.on_range(r.stamp, float(r.range), float(r.min_range), float(r.max_range), now)
                 return None if frame is None else self._downstream(frame, now)
             if topic == "odom":
-                v = msg.twist.twist.linear
-                self.profile.on_odom(math.hypot(v.x, v.y), now, _stamp(msg))
+                self.profile.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
             elif topic == "joint_states":
-                self.efficiency.on_joints(list(msg.name), list(msg.velocity), list(msg.effort), now, _stamp(msg))
+                self.efficiency.on_joints(r.name, r.velocity, r.effort, now, r.stamp)
             elif topic == "tyre_pressure":
-                self.envelope.on_pressure(float(msg.fluid_pressure), now, _stamp(msg))
+                self.envelope.on_pressure(float(r.fluid_pressure), now, r.stamp)
         except RoughtracError as exc:
             self.rejected[topic] += 1
             self.last_rejection = f"{topic}: {exc}"
@@ -120,11 +120,6 @@ class Chain:
         _, state = self.efficiency.process(response, now)
         return [("roughness/profile_psd", profile), ("roughness/enveloped_psd", enveloped),
                 ("roughness/response_psd", response), ("traction/state", state)]
-
-
-def _stamp(msg: Any) -> float:
-    """Header stamp [s] of a message."""
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
 class Progress:
@@ -175,20 +170,20 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
         bar = Progress(reader.message_count, enabled=progress)
         start = time.perf_counter()
         try:
-            for i, m in enumerate(reader.messages()):
-                now = m.time_ns * 1e-9
-                produced = chain.feed(m.topic, m.msg, now)
-                result.messages += 1
+            i = -1
+            for i, (topic, _, time_ns, msg) in enumerate(reader.decoded()):
+                produced = chain.feed(topic, msg, time_ns * 1e-9)
                 if produced:
                     state = produced[-1][1]
-                    result.estimates.append(Estimate(m.time_ns, int(state.header["sequence"]), state.values["eta_n"], state))
+                    result.estimates.append(Estimate(time_ns, int(state.header["sequence"]), state.values["eta_n"], state))
                     if writer is not None:
-                        for topic, frame in produced:
-                            writer.write(f"/{topic}", OUTPUT_TOPICS[topic], m.time_ns, frame_message(writer.store, frame))
-                        writer.write("/traction/eta_n", OUTPUT_TOPICS["traction/eta_n"], m.time_ns,
+                        for out_topic, frame in produced:
+                            writer.write(f"/{out_topic}", OUTPUT_TOPICS[out_topic], time_ns, frame_message(writer.store, frame))
+                        writer.write("/traction/eta_n", OUTPUT_TOPICS["traction/eta_n"], time_ns,
                                      build(writer.store, "std_msgs/msg/Float64", data=float(state.values["eta_n"])))
                 if i % 2000 == 0:
                     bar.update(i)
+            result.messages = i + 1
         except BaseException:
             if writer is not None:
                 writer.abort()
