@@ -62,3 +62,39 @@ layouts:
       - {name: inflation_pressure, unit: Pa}
       - {name: iso_class, unit: "1"}
     doc: "predicted traction at the frame's operating point (eqs. 4.26, 4.35, 4.36, 5.8)"
+  measured_state:
+    id: 5
+    topic: traction/measured_state
+    fields:
+      - {name: eta_n, unit: "1"}
+      - {name: eta, unit: "1"}
+      - {name: dbp_mean, unit: N}
+      - {name: dbp_std, unit: N}
+      - {name: speed, unit: m/s}
+      - {name: torque, unit: N m}
+      - {name: omega, unit: rad/s}
+      - {name: slip, unit: "1"}
+      - {name: samples, unit: "1"}
+      - {name: window, unit: s}
+      - {name: predicted_eta_n, unit: "1"}
+    doc: "measured traction over the last `measured_window` seconds, as Appendix F (eqs. 4.35, 4.36), beside the prediction"
+  measured_dbp_psd:
+    id: 6
+    topic: traction/measured_dbp_psd
+    axis: {name: frequency, unit: Hz}
+    columns: [{name: psd_dbp, unit: N^2/Hz}]
+    doc: "one-sided PSD of the measured drawbar pull over the window (Fig. 6.5.15)"
+  advice:
+    id: 7
+    topic: traction/advice
+    fields:
+      - {name: optimum_slip, unit: "1"}
+      - {name: eta_n_at_optimum_slip, unit: "1"}
+      - {name: best_pressure, unit: Pa}
+      - {name: eta_n_at_best_pressure, unit: "1"}
+      - {name: eta_n_now, unit: "1"}
+      - {name: eta_n_gain, unit: "1"}
+      - {name: resonance_speed_low, unit: m/s}
+      - {name: resonance_speed_high, unit: m/s}
+      - {name: dominant_wavelength, unit: m}
+    doc: "what to change on this road: optimum slip, the best pressure in the configured range, the speed band of vertical resonance (0, 0 when the road has no periodic component)"

@@ -146,6 +146,27 @@ def cmd_predict(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- advise
+def cmd_advise(args: argparse.Namespace) -> int:
+    from .model.advice import advise
+
+    road = _road(args)
+    result = advise(road, _op(args), tuple(args.pressure_range), _tyre(args), _envelope(args), _band(args))
+    payload = result.as_dict() | {"road": road_label(road), "pressure": args.pressure, "speed": args.speed, "slip": args.slip}
+    band = result.resonance_speed_band
+    rows = [
+        ("road", road_label(road), ""),
+        ("optimum slip", f"{result.optimum_slip:.3f}", f"(η_n {result.eta_n_at_optimum_slip:.4f})"),
+        ("best pressure in range", f"{result.best_pressure / 1e3:.1f}", f"kPa (η_n {result.eta_n_at_best_pressure:.4f})"),
+        ("η_n now", f"{result.eta_n_now:.4f}", ""),
+        ("η_n gain at best pressure", f"{result.eta_n_gain:+.4f}", ""),
+        ("resonance speed band", "none" if band is None else f"{band[0]:.2f}..{band[1]:.2f}",
+         "m/s" if band else "(no periodic component)"),
+    ]
+    _emit(args, payload, rows)
+    return 0
+
+
 # --------------------------------------------------------------------------- sweep
 SWEEP_DEFAULT_ROADS = {
     "slip": list(THESIS_ROADS),  # Fig. 5.3.2
@@ -386,6 +407,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_operating_point(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_predict)
+
+    p = sub.add_parser("advise", help="optimum slip, best pressure in a range, resonance speed band")
+    _add_operating_point(p)
+    p.add_argument("--pressure-range", type=float, nargs=2, default=(80e3, 310.3e3), metavar=("LOW", "HIGH"),
+                   help="pressures [Pa] the advice may choose from (default 80000 310300)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_advise)
 
     p = sub.add_parser("sweep", help="the thesis's curves as CSV and PNG")
     p.add_argument("kind", choices=KINDS)

@@ -71,6 +71,9 @@ OPERATING = {
     "slip": Spec(0.2, "wheel slip [1] (fallback when joint_states is absent or stale)", 0.0, 0.99),
     "torque": Spec(0.0, "drive torque [N m] (fallback); 0 = the torque-slip model", 0.0, 1e6),
     "wheel_joint": Spec("wheel", "joint in joint_states whose velocity [rad/s] and effort [N m] drive the wheel"),
+    "measured_window": Spec(5.0, "window of the measured efficiency from drawbar, joint_states and odom [s]", 0.1, 3600.0),
+    "advice_pressure_min": Spec(80e3, "lowest pressure the advice may recommend (central tyre inflation range) [Pa]", 1e3, 2e6),
+    "advice_pressure_max": Spec(310.3e3, "highest pressure the advice may recommend [Pa]", 1e3, 2e6),
 }
 PROFILE = {
     "source": Spec("synthetic", "profile source: synthetic, file or range", choices=("synthetic", "file", "range")),

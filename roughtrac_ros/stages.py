@@ -8,13 +8,17 @@ Times are seconds on the caller's clock: the node's (ROS time, sim time on repla
 from __future__ import annotations
 
 import bisect
+import collections
 import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
 
-from .frames import Frame
+from .frames import Frame, state_frame, table_frame
+from .model.advice import Advice, advise, road_of_frame
+from .model.measured import MeasuredTraction, dbp_psd, measured_traction
+from .model.traction import OperatingPoint
 from .model.envelope import Envelope
 from .model.errors import RoughtracError
 from .model.iso8608 import check_class
@@ -289,14 +293,45 @@ class ResponseStage:
         return response_frame(frame, self.config.tyre)
 
 
+class Samples:
+    """Time-stamped samples of a signal, trimmed to a time span."""
+
+    def __init__(self) -> None:
+        self.t: collections.deque[float] = collections.deque()
+        self.v: collections.deque[Any] = collections.deque()
+
+    def add(self, t: float, value: Any, keep: float) -> None:
+        """Append a sample stamped ``t`` [s]; forget those older than ``keep`` [s] (or all, if time went back)."""
+        if self.t and t < self.t[-1]:
+            self.t.clear()
+            self.v.clear()
+        self.t.append(t)
+        self.v.append(value)
+        while self.t and self.t[0] < t - keep:
+            self.t.popleft()
+            self.v.popleft()
+
+    def between(self, start: float, end: float) -> tuple[np.ndarray, list[Any]]:
+        """Stamps and values in [start, end]."""
+        pairs = [(t, v) for t, v in zip(self.t, self.v) if start <= t <= end]
+        return np.array([p[0] for p in pairs]), [p[1] for p in pairs]
+
+
 class EfficiencyStage:
-    """efficiency_estimator's logic: response PSD + wheel → prediction and traction/state."""
+    """efficiency_estimator's logic: response PSD + wheel → prediction and traction/state; drawbar,
+    wheel and odom → the measured efficiency beside it; the road PSD → advice."""
+
+    KEEP = 3600.0  # s of samples kept at most (the window parameter bounds what is used)
 
     def __init__(self, config: TyreConfig, warn: Warn = lambda _: None) -> None:
         self.config = config
         self.wheel = Freshness("joint_states", "slip", warn)
         self.slip_clamped = 0
         self.last: dict[str, Any] | None = None
+        self.drawbar, self.speeds, self.wheels = Samples(), Samples(), Samples()
+        self.profiles: collections.OrderedDict[int, Frame] = collections.OrderedDict()
+        self.measured: MeasuredTraction | None = None
+        self.advice: Advice | None = None
 
     def apply(self, config: TyreConfig) -> None:
         """Adopt new parameters."""
@@ -313,7 +348,62 @@ class EfficiencyStage:
         if not math.isfinite(omega):
             raise RoughtracError(f"joint {name} has no finite velocity")
         self.wheel.update((abs(omega), torque if math.isfinite(torque) and torque > 0.0 else None), now, stamp)
+        if math.isfinite(torque):
+            self.wheels.add(stamp if stamp > 0.0 else now, (abs(omega), torque), self._keep())
 
+    def _keep(self) -> float:
+        return min(2.0 * self.config.values["measured_window"], self.KEEP)
+
+    def on_drawbar(self, force: float, now: float, stamp: float = 0.0) -> None:
+        """A drawbar pull reading [N] (geometry_msgs/WrenchStamped force.x)."""
+        if not math.isfinite(force):
+            raise RoughtracError(f"drawbar force is {force}")
+        self.drawbar.add(stamp if stamp > 0.0 else now, float(force), self._keep())
+
+    def on_odom(self, speed: float, now: float, stamp: float = 0.0) -> None:
+        """An odometry speed [m/s] for the measured efficiency."""
+        if not math.isfinite(speed):
+            raise RoughtracError(f"odom speed is {speed}")
+        self.speeds.add(stamp if stamp > 0.0 else now, abs(speed), self._keep())
+
+    def on_profile(self, frame: Frame) -> None:
+        """A road PSD frame, kept until its response arrives (for the advice)."""
+        self.profiles[int(frame.header["sequence"])] = frame
+        while len(self.profiles) > 32:
+            self.profiles.popitem(last=False)
+
+    def measure(self, at: float, band: tuple[float, float] | None = None) -> MeasuredTraction | None:
+        """Measured traction over the ``measured_window`` seconds before ``at`` (None without data);
+        σ_DBP over ``band`` [Hz] when given."""
+        start = at - self.config.values["measured_window"]
+        times, dbp = self.drawbar.between(start, at)
+        _, speed = self.speeds.between(start, at)
+        _, wheel = self.wheels.between(start, at)
+        if len(dbp) < 2 or not speed or not wheel:
+            return None
+        pressure = float(self.last["header"]["inflation_pressure"]) if self.last else float(self.config.values["inflation_pressure"])
+        rolling = float(self.config.tyre.at(pressure).rolling_radius)
+        self.measured = measured_traction(np.array(dbp), np.array(speed), np.array([w[1] for w in wheel]),
+                                          np.array([w[0] for w in wheel]), rolling, times, band)
+        return self.measured
+
+    def measured_psd(self, at: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """PSD of the measured DBP over the window before ``at`` (Fig. 6.5.15), or None."""
+        t, dbp = self.drawbar.between(at - self.config.values["measured_window"], at)
+        return dbp_psd(t, np.array(dbp)) if len(dbp) >= 16 else None
+
+    def advise(self, response: Frame, slip: float, torque: float | None) -> Advice | None:
+        """Advice on the road of ``response``'s window at its operating point (None if that road PSD is gone)."""
+        profile = self.profiles.pop(int(response.header["sequence"]), None)
+        if profile is None:
+            return None
+        h = response.header
+        road, band = road_of_frame(profile.axis, profile.values["psd_y1"], profile.header["road_go"], profile.header["road_n"], h["speed"])
+        v = self.config.values
+        op = OperatingPoint(pressure=h["inflation_pressure"], speed=h["speed"], slip=slip, torque=torque)
+        self.advice = advise(road, op, (v["advice_pressure_min"], v["advice_pressure_max"]), self.config.tyre,
+                             self.config.envelope, band, wavelength=h["dominant_wavelength"])
+        return self.advice
     def operating_point(self, speed: float, pressure: float, now: float, at: float | None = None) -> tuple[float, float | None, str]:
         """(slip, torque or None, source) at the frame's speed [m/s] and pressure [Pa], time ``at``."""
         v = self.config.values
@@ -334,5 +424,29 @@ class EfficiencyStage:
         """Traction of one response frame."""
         slip, torque, source = self.operating_point(frame.header["speed"], frame.header["inflation_pressure"], now, frame_time(frame))
         pred, state = traction(frame, self.config.tyre, slip, torque)
-        self.last = {"header": frame.header, "prediction": pred, "wheel_source": source}
+        self.last = {"header": frame.header, "prediction": pred, "wheel_source": source, "slip": slip, "torque": torque}
         return pred, state
+
+    def extras(self, response: Frame, predicted: Prediction) -> list[tuple[str, Frame]]:
+        """The measured state, the measured DBP PSD and the advice that go with a prediction."""
+        out: list[tuple[str, Frame]] = []
+        at = frame_time(response)
+        header = dict(response.header)
+        m = self.measure(at, (float(response.axis[0]), float(response.axis[-1])))  # the prediction's band
+        if m is not None:
+            out.append(("measured_state", state_frame(
+                "measured_state", header, eta_n=m.eta_n, eta=m.eta, dbp_mean=m.dbp_mean, dbp_std=m.dbp_std, speed=m.speed,
+                torque=m.torque, omega=m.omega, slip=m.slip, samples=m.samples, window=self.config.values["measured_window"],
+                predicted_eta_n=float(predicted.eta_n))))
+            psd = self.measured_psd(at)
+            if psd is not None and psd[0].size >= 2:
+                out.append(("measured_dbp_psd", table_frame("measured_dbp_psd", header, psd[0][1:], psd_dbp=psd[1][1:])))
+        a = self.advise(response, self.last["slip"], self.last["torque"])
+        if a is not None:
+            low, high = a.resonance_speed_band or (0.0, 0.0)
+            out.append(("advice", state_frame(
+                "advice", header, optimum_slip=a.optimum_slip, eta_n_at_optimum_slip=a.eta_n_at_optimum_slip,
+                best_pressure=a.best_pressure, eta_n_at_best_pressure=a.eta_n_at_best_pressure, eta_n_now=a.eta_n_now,
+                eta_n_gain=a.eta_n_gain, resonance_speed_low=low, resonance_speed_high=high,
+                dominant_wavelength=a.dominant_wavelength)))
+        return out

@@ -51,12 +51,16 @@ def test_live_replay_gives_the_offline_eta_n_series(short_bag):
     graph = Graph()
     try:
         probe = graph_on_sim_time(graph)
+        probe.listen(Float64MultiArray, "traction/measured_state", FRAME_QOS)
+        probe.listen(Float64MultiArray, "traction/advice", FRAME_QOS)
         proc = subprocess.Popen(CLI + ["replay", str(short_bag), "--live", "--rate", "2", "--wait", "15"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         graph.spin_until(lambda: proc.poll() is not None, 60.0)
         graph.spin_for(1.0)
         assert proc.returncode == 0, proc.stderr.read()
         live = {int(s.header["sequence"]): s for s in (frames.decode(m, "traction_state") for m in probe.received["traction/state"])}
+        measured = {int(s.header["sequence"]): s for s in (frames.decode(m, "measured_state") for m in probe.received["traction/measured_state"])}
+        advice = {int(s.header["sequence"]): s for s in (frames.decode(m, "advice") for m in probe.received["traction/advice"])}
     finally:
         graph.close()
     assert sorted(live) == [e.sequence for e in offline.estimates]
@@ -66,6 +70,8 @@ def test_live_replay_gives_the_offline_eta_n_series(short_bag):
         # Inputs are taken as they were at each window's stamp, so DDS delivery order cannot
         # change the answer: the live series is the offline one, to the last bit.
         assert got.values == est.state.values
+        assert measured[est.sequence].values == est.measured.values  # measured beside predicted, live too
+        assert advice[est.sequence].values == est.advice.values
 
 
 def test_live_replay_loops_and_the_graph_survives_the_clock_jump(short_bag):

@@ -36,7 +36,7 @@ def _after_header(body: memoryview) -> int:
 class Reading:
     """The fields of one message the graph reads, flat; ``stamp`` is the header stamp [s]."""
 
-    __slots__ = ("stamp", "range", "min_range", "max_range", "vx", "vy", "name", "velocity", "effort", "fluid_pressure")
+    __slots__ = ("stamp", "range", "min_range", "max_range", "vx", "vy", "name", "velocity", "effort", "fluid_pressure", "force_x")
 
     def __init__(self, stamp: float, **fields: Any) -> None:
         self.stamp = stamp
@@ -97,6 +97,13 @@ def read_fluid_pressure(data: bytes) -> Reading:
     return Reading(_stamp(body), fluid_pressure=pressure)
 
 
+def read_wrench_stamped(data: bytes) -> Reading:
+    """geometry_msgs/msg/WrenchStamped: wrench.force.x [N]."""
+    body = memoryview(data)[4:]
+    (force_x,) = struct.unpack_from("<d", body, _align(_after_header(body), 8))
+    return Reading(_stamp(body), force_x=force_x)
+
+
 def flat(topic: str, msg: Any) -> Reading:
     """A Reading from a fully deserialised message (the slow path) of one of the graph's inputs."""
     if isinstance(msg, Reading):
@@ -108,6 +115,8 @@ def flat(topic: str, msg: Any) -> Reading:
         return Reading(stamp, vx=msg.twist.twist.linear.x, vy=msg.twist.twist.linear.y)
     if topic == "joint_states":
         return Reading(stamp, name=list(msg.name), velocity=list(msg.velocity), effort=list(msg.effort))
+    if topic == "drawbar":
+        return Reading(stamp, force_x=msg.wrench.force.x)
     return Reading(stamp, fluid_pressure=msg.fluid_pressure)
 
 
@@ -116,6 +125,7 @@ READERS: dict[str, Callable[[bytes], Any]] = {
     "nav_msgs/msg/Odometry": read_odometry,
     "sensor_msgs/msg/JointState": read_joint_state,
     "sensor_msgs/msg/FluidPressure": read_fluid_pressure,
+    "geometry_msgs/msg/WrenchStamped": read_wrench_stamped,
 }
 
 

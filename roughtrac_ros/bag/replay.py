@@ -32,6 +32,10 @@ OUTPUT_TOPICS = {
     "roughness/response_psd": "std_msgs/msg/Float64MultiArray",
     "traction/state": "std_msgs/msg/Float64MultiArray",
     "traction/eta_n": "std_msgs/msg/Float64",
+    "traction/measured_state": "std_msgs/msg/Float64MultiArray",
+    "traction/measured_dbp_psd": "std_msgs/msg/Float64MultiArray",
+    "traction/advice": "std_msgs/msg/Float64MultiArray",
+    "traction/measured_eta_n": "std_msgs/msg/Float64",
 }
 
 
@@ -43,6 +47,9 @@ class Estimate:
     sequence: int
     eta_n: float
     state: Frame
+    measured: Frame | None = None
+    advice: Frame | None = None
+    profile: Frame | None = None
 
     @property
     def time(self) -> float:
@@ -66,8 +73,10 @@ class ReplayResult:
         """Road class, η_n mean and range, throughput."""
         eta = np.array([e.eta_n for e in self.estimates])
         classes = Counter(iso_letter(e.state.values["iso_class"]) for e in self.estimates)
+        measured = np.array([e.measured.values["eta_n"] for e in self.estimates if e.measured is not None])
         out: dict[str, Any] = {
             "windows": len(self.estimates), "messages": self.messages,
+            "measured_eta_n_mean": float(measured.mean()) if measured.size else math.nan,
             "road_class": classes.most_common(1)[0][0] if classes else "-", "classes": dict(classes),
             "eta_n_mean": float(eta.mean()) if eta.size else math.nan,
             "eta_n_min": float(eta.min()) if eta.size else math.nan,
@@ -94,7 +103,7 @@ class Chain:
         self.efficiency = EfficiencyStage(tyre)
         self.rejected: Counter = Counter()
 
-    TOPICS = ("range", "odom", "tyre_pressure", "joint_states")  # what the graph subscribes to
+    TOPICS = ("range", "odom", "tyre_pressure", "joint_states", "drawbar")  # what the graph subscribes to
 
     def feed(self, topic: str, msg: Any, now: float) -> list[tuple[str, Frame]] | None:
         """One input message (a cdr.Reading or a full message) at time ``now`` [s]; the frames it produced."""
@@ -105,6 +114,9 @@ class Chain:
                 return None if frame is None else self._downstream(frame, now)
             if topic == "odom":
                 self.profile.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
+                self.efficiency.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
+            elif topic == "drawbar":
+                self.efficiency.on_drawbar(float(r.force_x), now, r.stamp)
             elif topic == "joint_states":
                 self.efficiency.on_joints(r.name, r.velocity, r.effort, now, r.stamp)
             elif topic == "tyre_pressure":
@@ -115,11 +127,13 @@ class Chain:
         return None
 
     def _downstream(self, profile: Frame, now: float) -> list[tuple[str, Frame]]:
+        self.efficiency.on_profile(profile)
         enveloped = self.envelope.process(profile, now)
         response = self.response.process(enveloped)
-        _, state = self.efficiency.process(response, now)
-        return [("roughness/profile_psd", profile), ("roughness/enveloped_psd", enveloped),
-                ("roughness/response_psd", response), ("traction/state", state)]
+        pred, state = self.efficiency.process(response, now)
+        out = [("roughness/profile_psd", profile), ("roughness/enveloped_psd", enveloped),
+               ("roughness/response_psd", response), ("traction/state", state)]
+        return out + [(frames.layout(name).topic, frame) for name, frame in self.efficiency.extras(response, pred)]
 
 
 class Progress:
@@ -174,13 +188,20 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
             for i, (topic, _, time_ns, msg) in enumerate(reader.decoded()):
                 produced = chain.feed(topic, msg, time_ns * 1e-9)
                 if produced:
-                    state = produced[-1][1]
-                    result.estimates.append(Estimate(time_ns, int(state.header["sequence"]), state.values["eta_n"], state))
+                    by_topic = dict(produced)
+                    state = by_topic["traction/state"]
+                    result.estimates.append(Estimate(time_ns, int(state.header["sequence"]), state.values["eta_n"], state,
+                                                     by_topic.get("traction/measured_state"), by_topic.get("traction/advice"),
+                                                     by_topic["roughness/profile_psd"]))
                     if writer is not None:
                         for out_topic, frame in produced:
                             writer.write(f"/{out_topic}", OUTPUT_TOPICS[out_topic], time_ns, frame_message(writer.store, frame))
                         writer.write("/traction/eta_n", OUTPUT_TOPICS["traction/eta_n"], time_ns,
                                      build(writer.store, "std_msgs/msg/Float64", data=float(state.values["eta_n"])))
+                        if "traction/measured_state" in by_topic:
+                            writer.write("/traction/measured_eta_n", OUTPUT_TOPICS["traction/measured_eta_n"], time_ns,
+                                         build(writer.store, "std_msgs/msg/Float64",
+                                               data=float(by_topic["traction/measured_state"].values["eta_n"])))
                 if i % 2000 == 0:
                     bar.update(i)
             result.messages = i + 1

@@ -36,6 +36,27 @@ class FrequencyBand:
         return trapezoid_weights(self.grid())
 
 
+@dataclass(frozen=True, eq=False)
+class GridBand:
+    """A band given by its nodes [Hz] (e.g. a frame's own frequencies, spectral lines included)."""
+
+    nodes: np.ndarray
+
+    def __post_init__(self) -> None:
+        nodes = np.asarray(self.nodes, dtype=float)
+        if nodes.ndim != 1 or nodes.size < 2 or np.any(np.diff(nodes) <= 0.0) or nodes[0] <= 0.0:
+            raise RoughtracError("a band grid must be 2+ strictly increasing positive frequencies")
+        object.__setattr__(self, "nodes", nodes)
+
+    def grid(self) -> np.ndarray:
+        """The nodes f [Hz]."""
+        return self.nodes
+
+    def weights(self) -> np.ndarray:
+        """Trapezoid weights [Hz]."""
+        return trapezoid_weights(self.nodes)
+
+
 def trapezoid_weights(grid: np.ndarray) -> np.ndarray:
     """Weights [axis units] of the trapezoid rule on a strictly increasing ``grid``."""
     step = np.diff(grid)

@@ -11,6 +11,10 @@ from __future__ import annotations
 import sys
 from typing import Any
 
+import math
+
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
@@ -18,13 +22,13 @@ from .. import frames
 from ..pipeline import iso_letter, near_resonance, resonance_ratio
 from ..stages import EfficiencyStage, TyreConfig
 from .common import OK, SENSOR_QOS, WARN, RateMeter, RoughtracNode, spin_main, stamp_of, topic
-from .params import COMMON, OPERATING, TYRE
+from .params import COMMON, ENVELOPE, OPERATING, TYRE
 
 
 class EfficiencyEstimator(RoughtracNode):
     """Publishes the predicted nominal tractive efficiency of each response frame."""
 
-    PARAMETERS = TYRE | COMMON | OPERATING
+    PARAMETERS = TYRE | ENVELOPE | COMMON | OPERATING
 
     def __init__(self, **kwargs: Any) -> None:
         self.stage: EfficiencyStage | None = None
@@ -32,8 +36,13 @@ class EfficiencyEstimator(RoughtracNode):
         self.frames_in = RateMeter()
         self.eta_pub = self.publisher(Float64, "traction/eta_n")
         self.state_pub = self.publisher(Float64MultiArray, topic("traction_state"))
+        self.measured_eta_pub = self.publisher(Float64, "traction/measured_eta_n")
+        self.extra_pubs = {name: self.publisher(Float64MultiArray, topic(name)) for name in ("measured_state", "measured_dbp_psd", "advice")}
         self.subscription(Float64MultiArray, topic("response_psd"), self._on_frame)
+        self.subscription(Float64MultiArray, topic("profile_psd"), self._on_profile)
         self.subscription(JointState, "joint_states", self._on_joints, SENSOR_QOS)
+        self.subscription(WrenchStamped, "drawbar", self._on_drawbar, SENSOR_QOS)
+        self.subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
 
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
         return {"_config": TyreConfig.build(values)}
@@ -47,12 +56,26 @@ class EfficiencyEstimator(RoughtracNode):
     def _on_joints(self, msg: JointState) -> None:
         self.stage.on_joints(list(msg.name), list(msg.velocity), list(msg.effort), self.now(), stamp_of(msg))
 
+    def _on_drawbar(self, msg: WrenchStamped) -> None:
+        self.stage.on_drawbar(msg.wrench.force.x, self.now(), stamp_of(msg))
+
+    def _on_odom(self, msg: Odometry) -> None:
+        v = msg.twist.twist.linear
+        self.stage.on_odom(math.hypot(v.x, v.y), self.now(), stamp_of(msg))
+
+    def _on_profile(self, msg: Float64MultiArray) -> None:
+        self.stage.on_profile(frames.decode(msg, "profile_psd"))
+
     def _on_frame(self, msg: Float64MultiArray) -> None:
         frame = frames.decode(msg, "response_psd")
         self.frames_in.tick()
         pred, state = self.stage.process(frame, self.now())
-        self.state_pub.publish(frames.encode(state))
+        self.state_pub.publish(frames.encode(state))  # η_n first: the extras below must not delay it
         self.eta_pub.publish(Float64(data=float(pred.eta_n)))
+        for name, extra in self.stage.extras(frame, pred):
+            self.extra_pubs[name].publish(frames.encode(extra))
+            if name == "measured_state":
+                self.measured_eta_pub.publish(Float64(data=float(extra.values["eta_n"])))
 
     def diagnostic_values(self) -> tuple[bytes, str, dict[str, Any]]:
         stage = self.stage
@@ -64,6 +87,15 @@ class EfficiencyEstimator(RoughtracNode):
         values |= {"eta_n": float(pred.eta_n), "eta": float(pred.eta), "dbp_mean_n": float(pred.dbp_mean),
                    "dbp_std_n": float(pred.dbp_std), "slip": float(pred.slip), "torque_nm": float(pred.torque),
                    "wheel_source": stage.last["wheel_source"], "iso_class": iso_letter(h["iso_class"])}
+        if stage.measured is not None:
+            values |= {"measured_eta_n": stage.measured.eta_n, "measured_dbp_std_n": stage.measured.dbp_std,
+                       "predicted_minus_measured_eta_n": float(pred.eta_n) - stage.measured.eta_n}
+        if stage.advice is not None:
+            a = stage.advice
+            values |= {"advice_optimum_slip": a.optimum_slip, "advice_best_pressure_pa": a.best_pressure,
+                       "advice_eta_n_gain": a.eta_n_gain,
+                       "advice_resonance_speed_band_mps": "none" if a.resonance_speed_band is None
+                       else f"{a.resonance_speed_band[0]:.2f}..{a.resonance_speed_band[1]:.2f}"}
         ratio = resonance_ratio(h, stage.config.tyre)
         if near_resonance(ratio):
             return WARN, f"near vertical resonance (V/λ = {ratio:.2f} f_n): η_n {float(pred.eta_n):.3f}", values

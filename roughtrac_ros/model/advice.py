@@ -1,0 +1,91 @@
+"""What to change: optimum slip, the best inflation pressure within a range, and the speed band
+that excites the tyre's vertical resonance on the current road. Each is one vectorised
+prediction over a grid (eqs. 4.26, 4.36, 5.8)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .envelope import Envelope
+from .errors import RoughtracError, positive
+from .response import FrequencyBand, GridBand
+from .road import Road, SineRoad, TabulatedRoad
+from .traction import OperatingPoint, predict
+from .tyre import Tyre
+
+SLIPS = np.linspace(0.005, 0.6, 120)
+PRESSURE_POINTS = 48
+RESONANCE_BAND = 0.15  # ± share of f_n around V/λ = f_n, as the diagnostics warn
+
+
+@dataclass(frozen=True)
+class Advice:
+    """Advice for one road and operating point."""
+
+    optimum_slip: float  # 1
+    eta_n_at_optimum_slip: float
+    best_pressure: float  # Pa, within the range
+    eta_n_at_best_pressure: float
+    eta_n_now: float
+    eta_n_gain: float  # from the current pressure to the best, at the current speed and slip
+    resonance_speed_band: tuple[float, float] | None  # m/s, or None without a dominant wavelength
+    dominant_wavelength: float  # m, 0 when none
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready values."""
+        d = dict(self.__dict__)
+        d["resonance_speed_band"] = list(self.resonance_speed_band) if self.resonance_speed_band else None
+        return d
+
+
+def dominant_wavelength(road: Road) -> float:
+    """λ [m] of a road's periodic component: a sine's own, else 0."""
+    return road.wavelength if isinstance(road, SineRoad) else 0.0
+
+
+def advise(
+    road: Road,
+    op: OperatingPoint,
+    pressure_range: tuple[float, float],
+    tyre: Tyre | None = None,
+    envelope: Envelope | None = None,
+    band: FrequencyBand | GridBand | None = None,
+    wavelength: float | None = None,
+) -> Advice:
+    """Optimum slip, best pressure in ``pressure_range`` [Pa] and the resonance speed band [m/s]."""
+    tyre = tyre or Tyre()
+    lo, hi = (float(x) for x in positive("advice pressure range", pressure_range, "Pa"))
+    if not lo < hi:
+        raise RoughtracError(f"advice pressure range must be low < high, got {lo:g}..{hi:g} Pa")
+    speed, slip, pressure = float(op.speed), float(op.slip), float(op.pressure)
+    now = predict(road, op, tyre, envelope, band)
+    # Torque depends on slip; a torque measured at this slip says nothing of other slips, so the
+    # slip sweep uses the thesis's torque-slip model (with a fixed torque η only falls with slip).
+    by_slip = predict(road, OperatingPoint(pressure, speed, SLIPS), tyre, envelope, band)
+    i = int(np.argmax(by_slip.eta_n))
+    pressures = np.linspace(lo, hi, PRESSURE_POINTS)
+    by_pressure = predict(road, OperatingPoint(pressures, speed, slip, op.torque), tyre, envelope, band)
+    j = int(np.argmax(by_pressure.eta_n))
+    lam = dominant_wavelength(road) if wavelength is None else float(wavelength)
+    resonance = None
+    if lam > 0.0:
+        v_res = lam * float(tyre.at(pressure).natural_frequency)  # V/λ = f_n
+        resonance = (v_res * (1.0 - RESONANCE_BAND), v_res * (1.0 + RESONANCE_BAND))
+    return Advice(
+        optimum_slip=float(SLIPS[i]), eta_n_at_optimum_slip=float(by_slip.eta_n[i]),
+        best_pressure=float(pressures[j]), eta_n_at_best_pressure=float(by_pressure.eta_n[j]),
+        eta_n_now=float(now.eta_n), eta_n_gain=float(by_pressure.eta_n[j] - now.eta_n),
+        resonance_speed_band=resonance, dominant_wavelength=lam,
+    )
+
+
+def road_of_frame(omega: np.ndarray, psd: np.ndarray, go: float, n: float, speed: float) -> tuple[Road, GridBand]:
+    """The road a profile frame describes and the band of its own nodes at ``speed`` [m/s]: on
+    that band ``predict`` reproduces the frame chain exactly, spectral lines included."""
+    from .psd import PowerLawFit
+
+    fit = PowerLawFit(go=go, n=n, band=(float(omega[0]), float(omega[-1])), points=0) if go > 0.0 else None
+    road = TabulatedRoad(omega, psd, fit=fit, interpolation="linear", label="current road")
+    return road, GridBand(np.asarray(omega) * speed)

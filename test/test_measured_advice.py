@@ -1,0 +1,164 @@
+"""Measured efficiency (Appendix F) and advice (what to change), against independent references."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from appendix_f import INCONSISTENT_ETA, INCONSISTENT_IDENTITY, ROLLING_RADIUS, runs
+from roughtrac_ros.cli import main
+from roughtrac_ros.model import OperatingPoint, PowerLawRoad, SineRoad, Tyre, predict
+from roughtrac_ros.model.advice import SLIPS, advise
+from roughtrac_ros.model.measured import dbp_psd, measured_traction
+from roughtrac_ros.model.simulate import nonlinear_std
+from roughtrac_ros.model.traction import efficiencies
+from roughtrac_ros.parameters import defaults
+from roughtrac_ros.stages import EfficiencyStage, TyreConfig
+
+CONSISTENT = [r for r in runs() if r.row not in INCONSISTENT_IDENTITY | INCONSISTENT_ETA]
+RATE, SECONDS, TONE = 100.0, 20.0, 1.3  # Hz, s, Hz: 26 whole periods, so the sine's σ is exact
+
+
+def signals(run):
+    """A row's signals: DBP with its mean and σ, constant ω and T, V = r_r ω (1 − s)."""
+    t = np.arange(int(RATE * SECONDS)) / RATE
+    dbp = run.dbp + run.dbp_std * math.sqrt(2.0) * np.sin(2 * math.pi * TONE * t)
+    speed = ROLLING_RADIUS[run.pressure_kpa] * run.omega * (1.0 - run.slip)
+    return t, dbp, np.full(t.size, speed), np.full(t.size, run.torque), np.full(t.size, run.omega)
+
+
+@pytest.mark.parametrize("run", CONSISTENT, ids=lambda r: r.row)
+def test_measured_efficiency_reproduces_appendix_f(run):
+    t, dbp, v, torque, omega = signals(run)
+    m = measured_traction(dbp, v, torque, omega, ROLLING_RADIUS[run.pressure_kpa], t, (0.1, 20.0))
+    assert m.dbp_mean == pytest.approx(run.dbp, rel=1e-9)
+    assert m.dbp_std == pytest.approx(run.dbp_std, rel=0.01)  # σ from the PSD over the band, as G.2
+    assert m.slip == pytest.approx(run.slip, abs=1e-12)
+    assert m.eta == pytest.approx(run.eta, rel=0.01)
+    assert m.eta_n == pytest.approx(run.eta_n, rel=0.02)
+
+
+@pytest.mark.parametrize("run", CONSISTENT[::5], ids=lambda r: r.row)
+def test_the_node_stage_measures_the_same(run):
+    """The efficiency estimator's stage, fed message by message, gives the row's η and η_n."""
+    values = defaults() | {"measured_window": SECONDS, "inflation_pressure": run.pressure_kpa * 1e3,
+                           "tyre_mass": 1640.0 / 9.81}
+    stage = EfficiencyStage(TyreConfig.build(values))
+    t, dbp, v, torque, omega = signals(run)
+    for i in range(t.size):
+        stage.on_drawbar(dbp[i], t[i] + 1.0, t[i] + 1.0)
+        stage.on_odom(v[i], t[i] + 1.0, t[i] + 1.0)
+        stage.on_joints(["wheel"], [omega[i]], [torque[i]], t[i] + 1.0, t[i] + 1.0)
+    m = stage.measure(t[-1] + 1.0, (0.1, 20.0))
+    assert m.eta == pytest.approx(run.eta, rel=0.01) and m.eta_n == pytest.approx(run.eta_n, rel=0.02)
+
+
+def test_dbp_psd_peaks_at_the_tone_and_integrates_to_the_variance():
+    run = CONSISTENT[0]
+    t, dbp, *_ = signals(run)
+    f, s = dbp_psd(t, dbp)
+    assert f[np.argmax(s)] == pytest.approx(TONE, abs=f[1])
+    assert np.sum(s) * f[1] == pytest.approx(run.dbp_std**2, rel=0.05)
+
+
+def test_measured_rejects_a_standstill():
+    with pytest.raises(Exception, match="positive mean speed"):
+        measured_traction(np.ones(10), np.zeros(10), np.ones(10), np.ones(10), 0.36)
+
+
+# ---------------------------------------------------------------------------------- advice
+def test_advice_equals_a_brute_force_search():
+    road, op = PowerLawRoad(5e-5, 1.8), OperatingPoint(137.9e3, 4.0, 0.2)
+    a = advise(road, op, (80e3, 310.3e3))
+    slip_eta = [predict(road, OperatingPoint(137.9e3, 4.0, float(s))).eta_n for s in SLIPS]
+    assert a.optimum_slip == pytest.approx(float(SLIPS[int(np.argmax(slip_eta))]))
+    pressures = np.linspace(80e3, 310.3e3, 48)
+    p_eta = [predict(road, OperatingPoint(float(p), 4.0, 0.2)).eta_n for p in pressures]
+    assert a.best_pressure == pytest.approx(float(pressures[int(np.argmax(p_eta))]))
+    assert a.eta_n_gain == pytest.approx(max(p_eta) - predict(road, op).eta_n, abs=1e-12)
+
+
+def test_advice_moves_the_right_way():
+    flat, rough = PowerLawRoad(6e-7, 1.5), PowerLawRoad(5e-5, 1.8)
+    at = {(name, p): advise(road, OperatingPoint(p, 3.0, 0.2), (80e3, 310.3e3))
+          for name, road in (("flat", flat), ("rough2", rough)) for p in (310.3e3, 34.5e3)}
+    for p in (310.3e3, 34.5e3):
+        assert at[("rough2", p)].optimum_slip > at[("flat", p)].optimum_slip  # rougher: more slip
+    for name in ("flat", "rough2"):
+        assert at[(name, 34.5e3)].optimum_slip > at[(name, 310.3e3)].optimum_slip  # softer: more slip
+        assert at[(name, 34.5e3)].eta_n_gain > 0.1 > at[(name, 310.3e3)].eta_n_gain  # a soft tyre has most to gain
+        assert at[(name, 34.5e3)].resonance_speed_band is None  # no periodic component
+
+
+def test_resonance_band_brackets_the_sine_resonance():
+    a = advise(SineRoad(0.01, 0.8), OperatingPoint(137.9e3, 3.0, 0.2), (80e3, 310.3e3))
+    v_res = 0.8 * float(Tyre().at(137.9e3).natural_frequency)
+    low, high = a.resonance_speed_band
+    assert low < v_res < high
+    v = np.linspace(0.5, 8.0, 751)
+    eta = predict(SineRoad(0.01, 0.8), OperatingPoint(137.9e3, v, 0.2)).eta_n
+    steepest = v[np.argmin(np.gradient(eta, v))]
+    assert low <= steepest <= high  # the sharp drop of Fig. 7.5.1 is inside the band
+
+
+def test_cli_advise_json(capsys):
+    code = main(["advise", "--road", "E", "--pressure", "34500", "--json"])
+    got = json.loads(capsys.readouterr().out)
+    assert code == 0
+    for key in ("optimum_slip", "best_pressure", "eta_n_gain", "resonance_speed_band"):
+        assert key in got
+    assert 0.02 <= got["optimum_slip"] <= 0.10 and got["resonance_speed_band"] is None
+    main(["advise", "--sine", "0.01", "0.8", "--json"])
+    band = json.loads(capsys.readouterr().out)["resonance_speed_band"]
+    assert isinstance(band, list) and len(band) == 2 and band[0] < band[1]
+
+
+def test_cli_advise_rejects_a_bad_range(capsys):
+    assert main(["advise", "--pressure-range", "300000", "100000"]) == 2
+    assert "low < high" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------ on the sample bags
+bags = pytest.importorskip("roughtrac_ros.bag.replay")
+
+
+@pytest.fixture(scope="module")
+def replays():
+    pytest.importorskip("rosbags")
+    from roughtrac_ros.bag.samples import RUNS
+
+    return {run: bags.replay_offline(f"{__import__('pathlib').Path(__file__).parents[1]}/bags/{run.name}", None, defaults())
+            for run in RUNS if len(run.segments) == 1}
+
+
+def test_measured_and_predicted_agree_on_the_sample_bags(replays):
+    """Stated agreement: the measured η_n of a run lies between the prediction with the quadratic
+    damping term (simulate.nonlinear_std) and the thesis's linearised one, within 0.015."""
+    from roughtrac_ros.bag.samples import SURFACES
+
+    for run, result in replays.items():
+        seg = run.segments[0]
+        p = predict(SURFACES[run.surface], OperatingPoint(seg.pressure, seg.speed, seg.slip))
+        state = Tyre().at(seg.pressure)
+        sigma = float(nonlinear_std(p.dbp_std, p.zdot_ms, float(state.recovery * state.damping / seg.speed)))
+        shift = p.eta_n - float(efficiencies(p.dbp_mean, sigma, p.speed, p.torque, p.omega)[1])
+        predicted = np.mean([e.eta_n for e in result.estimates])
+        measured = np.mean([e.measured.values["eta_n"] for e in result.estimates if e.measured is not None])
+        assert predicted - shift - 0.015 <= measured <= predicted + 0.015, run.name
+
+
+def test_advice_on_the_bags_moves_the_right_way(replays):
+    by_name = {run.name: result for run, result in replays.items()}
+
+    def last(name, key):
+        return by_name[name].estimates[-1].advice.values[key]
+
+    for p in ("310kPa", "34kPa"):
+        assert last(f"rough2_{p}_3mps", "optimum_slip") > last(f"flat_{p}_3mps", "optimum_slip")
+    for surface in ("flat", "rough2", "sine"):
+        assert last(f"{surface}_34kPa_3mps", "optimum_slip") >= last(f"{surface}_310kPa_3mps", "optimum_slip")
+        assert last(f"{surface}_34kPa_3mps", "eta_n_gain") > last(f"{surface}_310kPa_3mps", "eta_n_gain")
+    assert last("sine_34kPa_3mps", "resonance_speed_low") > 0 and last("flat_34kPa_3mps", "resonance_speed_low") == 0
