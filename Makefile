@@ -22,13 +22,17 @@ run: $(STAMP)
 	$(BIN)/roughtrac run $(if $(filter 0,$(DURATION)),,--duration $(DURATION)) --ros-args \
 	  --params-file config/roughtrac.yaml -p source:=file -p profile_file:=config/sample_road.npy -p publish_rate:=2.0
 
+# The report test renders a page in Debian's headless chromium; install it where we may.
 test: $(STAMP)
+	@command -v chromium >/dev/null 2>&1 || (apt-get install -y -qq chromium || (apt-get update -qq && apt-get install -y -qq chromium)) >/dev/null 2>&1 \
+	  || echo "make: chromium is not available here: the report render test will be skipped"
 	$(BIN)/python -m pytest -q test
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_model.py
 	$(BIN)/python benchmarks/bench_graph.py
 	$(BIN)/python benchmarks/bench_bags.py
+	$(BIN)/python benchmarks/bench_advice.py
 
 clean:
 	rm -rf $(VENV) build install log out

@@ -397,6 +397,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- report
+def cmd_report(args: argparse.Namespace) -> int:
+    from .report import write_report
+
+    out = write_report(args.bag, args.out or f"{Path(args.bag).name.rstrip('/')}-report.html", replay_values(args))
+    print(f"wrote {out}")
+    return 0
+
+
 # --------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     """The full ``roughtrac`` argument parser."""
@@ -481,6 +490,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("report", help="a replay as one self-contained HTML page with plots")
+    p.add_argument("bag", help="rosbag2 bag")
+    p.add_argument("-o", "--out", help="output HTML (default BAG-report.html)")
+    p.add_argument("--params-file", help="ROS 2 parameter YAML, as the nodes take it")
+    p.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE", help="set a parameter (repeatable)")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("record", help="subscribe to topics and write a rosbag2 (MCAP) bag until SIGINT")
     p.add_argument("topics", nargs="+", help="topics to record")

@@ -1,0 +1,50 @@
+"""Cost of one full advice update (optimum slip over 120 slips, best pressure over 48 pressures,
+resonance band), vectorised, against a scalar Python loop over the same grid, in the same run."""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+
+import numpy as np
+
+from roughtrac_ros import pipeline
+from roughtrac_ros.model import FrequencyBand, OperatingPoint, PowerLawRoad, predict
+from roughtrac_ros.model.advice import PRESSURE_POINTS, SLIPS, advise, road_of_frame
+
+PRESSURES = (80e3, 310.3e3)
+
+
+def scalar_advice(road, op) -> tuple[float, float]:
+    """The same search, one predict() per grid point."""
+    slip = max(SLIPS, key=lambda s: predict(road, OperatingPoint(op.pressure, op.speed, float(s))).eta_n)
+    pressure = max(np.linspace(*PRESSURES, PRESSURE_POINTS), key=lambda p: predict(road, OperatingPoint(float(p), op.speed, op.slip)).eta_n)
+    return float(slip), float(pressure)
+
+
+def median_time(fn, repeats: int) -> float:
+    samples = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        samples.append(time.perf_counter() - start)
+    return statistics.median(samples)
+
+
+def main() -> int:
+    op = OperatingPoint(137.9e3, 4.0, 0.2)
+    frame = pipeline.profile_frame(pipeline.analytic_road_info(PowerLawRoad(5e-5, 1.8)), op.speed, FrequencyBand(), (0, 0), 0)
+    road, band = road_of_frame(frame.axis, frame.values["psd_y1"], frame.header["road_go"], frame.header["road_n"], op.speed)
+    a = advise(road, op, PRESSURES, band=band)
+    assert (a.optimum_slip, a.best_pressure) == scalar_advice(road, op), "the baseline must find the same advice"
+    vec = median_time(lambda: advise(road, op, PRESSURES, band=band), 50)
+    loop = median_time(lambda: scalar_advice(road, op), 3)
+    print("roughtrac advice benchmark (median; this machine, this run)")
+    print(f"  one advice update ({SLIPS.size} slips + {PRESSURE_POINTS} pressures): vectorised {vec * 1e3:.2f} ms | "
+          f"scalar loop {loop * 1e3:.1f} ms | ratio {loop / vec:.0f}× (aim: a few ms: {'met' if vec < 5e-3 else 'MISSED'})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

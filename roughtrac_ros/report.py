@@ -1,0 +1,213 @@
+"""``roughtrac report BAG``: a replay as one self-contained HTML page (figures embedded as PNG
+data URIs, no external files): the road PSD over the ISO 8608 class bands, predicted and
+measured η_n over time, the advice, and a resonance map (speed × pressure)."""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .bag.replay import ReplayResult, replay_offline
+from .model.advice import road_of_frame
+from .model.iso8608 import CLASSES, N0, WAVINESS, class_limits
+from .model.traction import OperatingPoint, predict
+from .pipeline import iso_letter
+from .stages import TyreConfig
+
+
+def _png(fig: Any) -> str:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode()
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def psd_plot(result: ReplayResult) -> str:
+    """Every window's road PSD over the ISO class bands."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4.8), dpi=100)
+    frames = [e.profile for e in result.estimates if e.profile is not None]
+    lo = min(float(f.axis[0]) for f in frames)
+    hi = max(float(f.axis[-1]) for f in frames)
+    span = np.logspace(np.log10(min(lo, N0 / 2)), np.log10(hi), 100)
+    for i, letter in enumerate(CLASSES):
+        low, high = class_limits(letter)
+        low = max(low, 1e-9)
+        high = high if np.isfinite(high) else low * 8
+        ax.fill_between(span, low * (span / N0) ** -WAVINESS, high * (span / N0) ** -WAVINESS,
+                        color=("#f2f2f2", "#e2e2e2")[i % 2], zorder=0)
+        ax.text(span[-1], np.sqrt(low * high) * (span[-1] / N0) ** -WAVINESS, f" {letter}", fontsize=8, va="center")
+    for f in frames:
+        keep = f.values["psd_y1"] > 0
+        ax.loglog(f.axis[keep], f.values["psd_y1"][keep], lw=0.6, alpha=0.5, color="#1f77b4")
+    ax.set_xlabel("spatial frequency Ω [c/m]")
+    ax.set_ylabel("road PSD S_y1 [m³]")
+    ax.set_title(f"road PSD of {len(frames)} windows over the ISO 8608 classes", fontsize=10)
+    ax.grid(True, which="both", alpha=0.2)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def eta_plot(result: ReplayResult) -> str:
+    """Predicted and measured η_n over bag time."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 3.8), dpi=100)
+    t0 = result.estimates[0].time
+    t = np.array([e.time - t0 for e in result.estimates])
+    ax.plot(t, [e.eta_n for e in result.estimates], "o-", label="predicted η_n (thesis model)")
+    measured = [(e.time - t0, e.measured.values["eta_n"]) for e in result.estimates if e.measured is not None]
+    if measured:
+        ax.plot(*zip(*measured), "s--", label="measured η_n (drawbar, wheel, odom)")
+    ax.set_xlabel("time in bag [s]")
+    ax.set_ylabel("nominal tractive efficiency η_n")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def _last_road(result: ReplayResult):
+    last = result.estimates[-1]
+    h = last.state.header
+    road, _ = road_of_frame(last.profile.axis, last.profile.values["psd_y1"], last.profile.header["road_go"],
+                            last.profile.header["road_n"], h["speed"])
+    return last, road
+
+
+def advice_plot(result: ReplayResult, tyre_config: TyreConfig) -> str:
+    """η_n against slip and against pressure on the last window's road, the advice marked."""
+    plt = _pyplot()
+    last, road = _last_road(result)
+    v = last.state.values
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9.0, 3.6), dpi=100)
+    slips = np.linspace(0.005, 0.6, 120)
+    a1.plot(slips * 100, predict(road, OperatingPoint(v["inflation_pressure"], v["speed"], slips), tyre_config.tyre,
+                                 tyre_config.envelope).eta_n)
+    pressures = np.linspace(20e3, 400e3, 80)
+    a2.plot(pressures / 1e3, predict(road, OperatingPoint(pressures, v["speed"], v["slip"]), tyre_config.tyre,
+                                     tyre_config.envelope).eta_n)
+    if last.advice is not None:
+        adv = last.advice.values
+        a1.axvline(adv["optimum_slip"] * 100, ls="--", color="C1", label=f"optimum {adv['optimum_slip'] * 100:.1f} %")
+        a2.axvline(adv["best_pressure"] / 1e3, ls="--", color="C1", label=f"best {adv['best_pressure'] / 1e3:.0f} kPa")
+    a1.axvline(v["slip"] * 100, color="0.5", lw=0.8, label="now")
+    a2.axvline(v["inflation_pressure"] / 1e3, color="0.5", lw=0.8, label="now")
+    a1.set_xlabel("slip [%]")
+    a2.set_xlabel("inflation pressure [kPa]")
+    a1.set_ylabel("η_n (torque-slip model)")
+    a2.set_ylabel("η_n")
+    for ax in (a1, a2):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def resonance_map(result: ReplayResult, tyre_config: TyreConfig) -> str:
+    """η_n over speed × pressure on the last window's road; the V/λ = f_n line for a periodic road."""
+    plt = _pyplot()
+    last, road = _last_road(result)
+    speeds = np.linspace(0.5, 10.0, 60)
+    pressures = np.linspace(20e3, 400e3, 50)
+    eta = predict(road, OperatingPoint(pressures[:, None], speeds[None, :], last.state.values["slip"]),
+                  tyre_config.tyre, tyre_config.envelope).eta_n
+    fig, ax = plt.subplots(figsize=(7.5, 4.6), dpi=100)
+    mesh = ax.pcolormesh(speeds, pressures / 1e3, eta, shading="auto", cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label="η_n")
+    lam = last.state.header["dominant_wavelength"]
+    if lam > 0:
+        fn = tyre_config.tyre.at(pressures).natural_frequency
+        ax.plot(lam * fn, pressures / 1e3, "w--", label=f"V/λ = f_n (λ = {lam:.2f} m)")
+        ax.legend(fontsize=8, loc="lower right")
+    ax.plot(last.state.values["speed"], last.state.values["inflation_pressure"] / 1e3, "r*", ms=12)
+    ax.set_xlim(speeds[0], speeds[-1])
+    ax.set_xlabel("speed [m/s]")
+    ax.set_ylabel("inflation pressure [kPa]")
+    ax.set_title("resonance map: η_n of the last window's road (★ operating point)", fontsize=10)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def render(bag: str | Path, result: ReplayResult, values: dict[str, Any]) -> str:
+    """The HTML page of a replay."""
+    if not result.estimates:
+        from .model.errors import RoughtracError
+
+        raise RoughtracError(f"{bag}: no profile window completed, nothing to report")
+    config = TyreConfig.build(values)
+    s = result.summary()
+    last = result.estimates[-1]
+    adv = last.advice.values if last.advice is not None else None
+    figures = [("psd", "Road PSD", psd_plot(result)), ("eta", "η_n over time", eta_plot(result)),
+               ("advice", "Advice", advice_plot(result, config)), ("resonance", "Resonance map", resonance_map(result, config))]
+    rows = [("road class (ISO 8608)", s["road_class"]), ("windows", s["windows"]),
+            ("predicted η_n, mean (range)", f"{s['eta_n_mean']:.4f} ({s['eta_n_min']:.4f}–{s['eta_n_max']:.4f})"),
+            ("measured η_n, mean", "—" if np.isnan(s["measured_eta_n_mean"]) else f"{s['measured_eta_n_mean']:.4f}"),
+            ("speed, pressure, slip (last window)", f"{last.state.values['speed']:.2f} m/s, "
+             f"{last.state.values['inflation_pressure'] / 1e3:.1f} kPa, {last.state.values['slip'] * 100:.1f} %")]
+    if adv:
+        band = "none (no periodic component)" if adv["resonance_speed_low"] == 0 else \
+            f"{adv['resonance_speed_low']:.2f}–{adv['resonance_speed_high']:.2f} m/s"
+        advice_rows = [("optimum slip", f"{adv['optimum_slip'] * 100:.1f} %"),
+                       ("best pressure in range", f"{adv['best_pressure'] / 1e3:.0f} kPa (η_n {adv['eta_n_at_best_pressure']:.4f},"
+                                                  f" {adv['eta_n_gain']:+.4f})"),
+                       ("speed band to avoid (vertical resonance)", band)]
+    else:
+        advice_rows = [("advice", "not available")]
+
+    def table(items):
+        return "<table>" + "".join(f"<tr><th>{html.escape(str(k))}</th><td>{html.escape(str(v))}</td></tr>" for k, v in items) + "</table>"
+
+    body = "".join(f'<section><h2>{title}</h2><img data-plot="{key}" alt="{title}" src="{src}"></section>' for key, title, src in figures)
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>roughtrac report: {html.escape(Path(bag).name)}</title>
+<style>
+body {{ font-family: sans-serif; margin: 2em auto; max-width: 960px; color: #222; }}
+h1 {{ font-size: 1.4em; }} h2 {{ font-size: 1.1em; margin-top: 1.5em; }}
+table {{ border-collapse: collapse; margin: 0.5em 0; }} th, td {{ text-align: left; padding: 0.2em 1em 0.2em 0; }}
+th {{ font-weight: normal; color: #555; }} img {{ max-width: 100%; border: 1px solid #ddd; }}
+.advice {{ background: #f4f8ff; padding: 0.5em 1em; border-left: 4px solid #1f77b4; }}
+</style></head>
+<body data-plots="{len(figures)}">
+<h1>roughtrac: {html.escape(str(bag))}</h1>
+{table(rows)}
+<div class="advice"><strong>What to change</strong>{table(advice_rows)}</div>
+{body}
+<p style="color:#777;font-size:0.8em">Predicted with the McGill thesis model (η_n = (E[DBP] − σ_DBP)·V/(T·ω)); measured from the
+bag's drawbar, joint_states and odom over {values['measured_window']:g} s windows. Generated by roughtrac.</p>
+<script>
+window.addEventListener("load", function () {{
+  var shown = Array.prototype.filter.call(document.images, function (i) {{ return i.complete && i.naturalWidth > 0; }});
+  document.body.setAttribute("data-plots-rendered", String(shown.length));
+}});
+</script>
+</body></html>
+"""
+
+
+def write_report(bag: str | Path, out: str | Path, values: dict[str, Any]) -> Path:
+    """Replay ``bag`` offline and write its report to ``out`` (atomically)."""
+    result = replay_offline(bag, None, values, progress=False)
+    text = render(bag, result, values)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.partial")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(out)
+    return out

@@ -1,0 +1,64 @@
+"""`roughtrac report`: a self-contained page whose plots really render (headless Chromium)."""
+
+from __future__ import annotations
+
+import base64
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rosbags")
+from roughtrac_ros.cli import main  # noqa: E402
+
+BAGS = Path(__file__).resolve().parents[1] / "bags"
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+@pytest.fixture(scope="module")
+def page(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report") / "sine.html"
+    assert main(["report", str(BAGS / "sine_34kPa_3mps"), "-o", str(out)]) == 0
+    return out
+
+
+def test_page_is_self_contained_with_four_plots(page):
+    text = page.read_text()
+    assert not re.search(r'(src|href)="(?!data:)', text)  # nothing fetched from anywhere
+    images = re.findall(r'<img data-plot="(\w+)" alt="[^"]*" src="data:image/png;base64,([^"]+)"', text)
+    assert [name for name, _ in images] == ["psd", "eta", "advice", "resonance"]
+    for _, data in images:
+        png = base64.b64decode(data)
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    assert "What to change" in text and "1.81–2.45 m/s" in text  # the sine's resonance band at 34.5 kPa
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (make test installs it)")
+def test_page_renders_in_headless_chromium(page, tmp_path):
+    profile = ["--user-data-dir=" + str(tmp_path / "profile")]
+    dom = subprocess.run([CHROMIUM, *FLAGS, *profile, "--virtual-time-budget=5000", "--dump-dom", page.as_uri()],
+                         capture_output=True, text=True, timeout=120).stdout
+    assert 'data-plots-rendered="4"' in dom  # every <img> decoded with a real width
+    shot = tmp_path / "shot.png"
+    subprocess.run([CHROMIUM, *FLAGS, *profile, "--window-size=1100,2600", f"--screenshot={shot}", page.as_uri()],
+                   capture_output=True, timeout=120)
+    import matplotlib.image
+
+    pixels = matplotlib.image.imread(shot)[..., :3]
+    ink = np.mean(pixels < 0.9, axis=2) > 0  # anything not near white
+    rows_with_ink = np.mean(ink, axis=1) > 0.02
+    assert ink.mean() > 0.05
+    # the four figures stack down the page: ink in each quarter below the summary
+    quarters = np.array_split(rows_with_ink[300:2300], 4)
+    assert all(q.mean() > 0.3 for q in quarters), [round(q.mean(), 2) for q in quarters]
+
+
+def test_report_of_a_bad_bag_is_one_line(tmp_path, capsys):
+    assert main(["report", str(tmp_path / "missing"), "-o", str(tmp_path / "r.html")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "does not exist" in err and not (tmp_path / "r.html").exists()
