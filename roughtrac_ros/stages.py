@@ -312,8 +312,9 @@ class Samples:
             self.v.popleft()
 
     def between(self, start: float, end: float) -> tuple[np.ndarray, list[Any]]:
-        """Stamps and values in [start, end]."""
-        pairs = [(t, v) for t, v in zip(self.t, self.v) if start <= t <= end]
+        """Stamps and values in [start, end): a reading stamped at ``end`` may not have arrived
+        yet when the window is taken, so it never counts, live or offline."""
+        pairs = [(t, v) for t, v in zip(self.t, self.v) if start <= t < end]
         return np.array([p[0] for p in pairs]), [p[1] for p in pairs]
 
 

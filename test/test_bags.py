@@ -97,8 +97,10 @@ def test_output_bag_holds_frames_stamped_with_input_time(tmp_path):
     result = replay_offline(BAGS / "sine_34kPa_3mps", out, defaults())
     assert result.output == out and not list(tmp_path.glob(".*partial*"))
     with BagReader(out, expected={}) as bag:
-        assert {c.topic for c in bag.connections.values()} == {"/roughness/profile_psd", "/roughness/enveloped_psd",
-                                                               "/roughness/response_psd", "/traction/state", "/traction/eta_n"}
+        assert {c.topic for c in bag.connections.values()} == {
+            "/roughness/profile_psd", "/roughness/enveloped_psd", "/roughness/response_psd", "/traction/state",
+            "/traction/eta_n", "/traction/measured_state", "/traction/measured_dbp_psd", "/traction/measured_eta_n",
+            "/traction/advice"}
         assert next(out.glob("*.mcap"))  # MCAP, for Foxglove and PlotJuggler
         states = [(m.time_ns, m.msg) for m in bag.messages() if m.topic == "traction/state"]
         etas = [m.msg.data for m in bag.messages() if m.topic == "traction/eta_n"]
@@ -212,7 +214,7 @@ def test_fast_readers_agree_with_rosbags_on_the_samples():
             for slot in cdr.Reading.__slots__:
                 assert getattr(fast, slot, None) == getattr(full, slot, None), (topic, slot)
             checked.add(topic)
-    assert checked == {"range", "odom", "joint_states", "tyre_pressure"}
+    assert checked == {"range", "odom", "joint_states", "tyre_pressure", "drawbar"}
 
 
 from hypothesis import given  # noqa: E402

@@ -14,7 +14,7 @@ from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallba
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..frames import FrameError, layout
 from ..model.errors import RoughtracError
@@ -24,8 +24,11 @@ from .params import Spec, descriptor
 # second at 10 Hz without holding stale frames for long; volatile (late joiners want new data).
 FRAME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
-# Sensor inputs: the sensor-data profile (best effort, latest wins), deeper for a 1 kHz ranger.
-SENSOR_QOS = qos_profile_sensor_data
+# Sensor inputs: best effort and volatile like the sensor-data profile, but deeper than its 5:
+# the measured efficiency needs every drawbar and wheel reading, and a busy executor (a window's
+# PSD, an advice update) must not make the middleware drop them. Deepest for a 1 kHz ranger.
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.BEST_EFFORT,
+                        durability=DurabilityPolicy.VOLATILE)
 RANGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
                        durability=DurabilityPolicy.VOLATILE)
 DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
