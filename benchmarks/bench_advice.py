@@ -3,11 +3,10 @@ resonance band), vectorised, against a scalar Python loop over the same grid, in
 
 from __future__ import annotations
 
-import statistics
 import sys
-import time
 
 import numpy as np
+from timing import median_time
 
 from roughtrac_ros import pipeline
 from roughtrac_ros.model import FrequencyBand, OperatingPoint, PowerLawRoad, predict
@@ -23,13 +22,6 @@ def scalar_advice(road, op) -> tuple[float, float]:
     return float(slip), float(pressure)
 
 
-def median_time(fn, repeats: int) -> float:
-    samples = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        samples.append(time.perf_counter() - start)
-    return statistics.median(samples)
 
 
 def main() -> int:

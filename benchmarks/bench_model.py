@@ -7,10 +7,9 @@ Both sides are measured in this run on this machine; the ratio is what to read. 
 from __future__ import annotations
 
 import math
-import statistics
-import time
 
 import numpy as np
+from timing import median_time
 
 from roughtrac_ros.model import OperatingPoint, PowerLawRoad, predict
 
@@ -51,14 +50,6 @@ def scalar_eta_n(pressure: float, slip: float, speed: float = 5.0, go: float = 4
     return (mean - math.sqrt(var)) * speed / (torque * omega)
 
 
-def timed(fn, repeats: int) -> float:
-    """Median seconds of one call over ``repeats`` batches."""
-    samples = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        samples.append(time.perf_counter() - start)
-    return statistics.median(samples)
 
 
 def main() -> None:
@@ -66,11 +57,11 @@ def main() -> None:
     ref = predict(ROAD, OperatingPoint(137.9e3, 5.0, 0.2)).eta_n
     assert abs(scalar_eta_n(137.9e3, 0.2) - ref) < 1e-9, "scalar baseline disagrees with the model"
 
-    one_vec = timed(lambda: predict(ROAD, OperatingPoint(137.9e3, 5.0, 0.2)), 300)
-    one_loop = timed(lambda: scalar_eta_n(137.9e3, 0.2), 300)
+    one_vec = median_time(lambda: predict(ROAD, OperatingPoint(137.9e3, 5.0, 0.2)), 300)
+    one_loop = median_time(lambda: scalar_eta_n(137.9e3, 0.2), 300)
     grid = OperatingPoint(np.array(PRESSURES)[:, None], 5.0, SLIPS[None, :])
-    sweep_vec = timed(lambda: predict(ROAD, grid), 100)
-    sweep_loop = timed(lambda: [scalar_eta_n(p, float(s)) for p in PRESSURES for s in SLIPS], 10)
+    sweep_vec = median_time(lambda: predict(ROAD, grid), 100)
+    sweep_loop = median_time(lambda: [scalar_eta_n(p, float(s)) for p in PRESSURES for s in SLIPS], 10)
     print("roughtrac model benchmark (median of repeated runs, this machine, this run)")
     print(f"  one η_n evaluation, 200-bin band : vectorised {one_vec * 1e3:8.3f} ms | scalar loop {one_loop * 1e3:8.3f} ms | ratio {one_loop / one_vec:6.1f}×")
     print(f"  64 slips × 3 pressures sweep     : vectorised {sweep_vec * 1e3:8.3f} ms | scalar loop {sweep_loop * 1e3:8.3f} ms | ratio {sweep_loop / sweep_vec:6.1f}×")

@@ -30,20 +30,22 @@ def _eta_error(run) -> float:
     return float(eta) / run.eta - 1.0
 
 
+def _check_listed(run, error: float, listed: set[str]) -> None:
+    """A listed row must miss the bound (or come off the list); every other row must meet it."""
+    if run.row in listed:
+        assert abs(error) > 0.01, f"{run.row} is consistent: take it off the list"
+    else:
+        assert abs(error) <= 0.01
+
+
 @pytest.mark.parametrize("run", RUNS, ids=lambda r: r.row)
 def test_nominal_efficiency_identity_row_by_row(run):
-    if run.row in INCONSISTENT_IDENTITY:
-        assert abs(_identity_error(run)) > 0.01, f"{run.row} is consistent: take it off the list"
-    else:
-        assert abs(_identity_error(run)) <= 0.01
+    _check_listed(run, _identity_error(run), INCONSISTENT_IDENTITY)
 
 
 @pytest.mark.parametrize("run", RUNS, ids=lambda r: r.row)
 def test_efficiency_from_rolling_radius_row_by_row(run):
-    if run.row in INCONSISTENT_ETA:
-        assert abs(_eta_error(run)) > 0.01, f"{run.row} is consistent: take it off the list"
-    else:
-        assert abs(_eta_error(run)) <= 0.01
+    _check_listed(run, _eta_error(run), INCONSISTENT_ETA)
 
 
 @pytest.mark.parametrize("run", RUNS, ids=lambda r: r.row)

@@ -112,8 +112,18 @@ class RoughtracNode(Node):
         """Construct, without side effects, the model objects ``values`` describe (as attributes to set)."""
         return {}
 
+    stage: Any = None
+
+    def make_stage(self, config: Any) -> Any:
+        """The node's stage (roughtrac_ros.stages) for a built config; None for a node without one."""
+        return None
+
     def configured(self) -> None:
-        """Hook run after new parameters were adopted."""
+        """After new parameters: create the stage the first time, then hand it each new config."""
+        if self.stage is None:
+            self.stage = self.make_stage(self._config)
+        else:
+            self.stage.apply(self._config)
 
     def _adopt(self, values: dict[str, Any], built: dict[str, Any]) -> None:
         self.p = values

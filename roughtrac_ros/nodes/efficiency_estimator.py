@@ -31,7 +31,6 @@ class EfficiencyEstimator(RoughtracNode):
     PARAMETERS = TYRE | ENVELOPE | COMMON | OPERATING
 
     def __init__(self, **kwargs: Any) -> None:
-        self.stage: EfficiencyStage | None = None
         super().__init__("efficiency_estimator", **kwargs)
         self.frames_in = RateMeter()
         self.eta_pub = self.publisher(Float64, "traction/eta_n")
@@ -47,11 +46,8 @@ class EfficiencyEstimator(RoughtracNode):
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
         return {"_config": TyreConfig.build(values)}
 
-    def configured(self) -> None:
-        if self.stage is None:
-            self.stage = EfficiencyStage(self._config, self.get_logger().warn)
-        else:
-            self.stage.apply(self._config)
+    def make_stage(self, config: TyreConfig) -> Any:
+        return EfficiencyStage(config, self.get_logger().warn)
 
     def _on_joints(self, msg: JointState) -> None:
         self.stage.on_joints(list(msg.name), list(msg.velocity), list(msg.effort), self.now(), stamp_of(msg))

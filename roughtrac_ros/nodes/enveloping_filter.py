@@ -26,7 +26,6 @@ class EnvelopingFilter(RoughtracNode):
     PARAMETERS = TYRE | ENVELOPE | COMMON
 
     def __init__(self, **kwargs: Any) -> None:
-        self.stage: EnvelopeStage | None = None
         super().__init__("enveloping_filter", **kwargs)
         self.frames_in, self.frames_out = RateMeter(), RateMeter()
         self.iso_class = -1.0
@@ -37,11 +36,8 @@ class EnvelopingFilter(RoughtracNode):
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
         return {"_config": TyreConfig.build(values)}
 
-    def configured(self) -> None:
-        if self.stage is None:
-            self.stage = EnvelopeStage(self._config, self.get_logger().warn)
-        else:
-            self.stage.apply(self._config)
+    def make_stage(self, config: TyreConfig) -> Any:
+        return EnvelopeStage(config, self.get_logger().warn)
 
     def _on_pressure(self, msg: FluidPressure) -> None:
         self.stage.on_pressure(msg.fluid_pressure, self.now(), stamp_of(msg))

@@ -55,6 +55,12 @@ class PoolExecutor(MultiThreadedExecutor):
         finally:
             with self._queued_lock:
                 self._queued.pop(handler, None)
+        # rclpy's task keeps a callback's exception; fetch it so it surfaces here (re-raised in the
+        # spinning thread by _reap, as rclpy's own executor does) — unless the context is going down,
+        # when a callback that meets a destroyed publisher is the shutdown, not a fault.
+        exc = handler.exception() if hasattr(handler, "exception") else None
+        if exc is not None and self.context.ok():
+            raise exc
 
     def _reap(self) -> None:
         done = [f for f in self._running if f.done()]

@@ -32,7 +32,6 @@ class ProfilePublisher(RoughtracNode):
     def __init__(self, **kwargs: Any) -> None:
         self._timer = None
         self._range_sub = None
-        self.stage: ProfileStage | None = None
         super().__init__("profile_publisher", **kwargs)
         self.frames_out = RateMeter()
         self.ranges_in = RateMeter()
@@ -43,12 +42,14 @@ class ProfilePublisher(RoughtracNode):
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
         return {"_config": ProfileConfig.build(values)}
 
+    def make_stage(self, config: ProfileConfig) -> ProfileStage:
+        return ProfileStage(config, self.get_logger().warn)
+
     def configured(self) -> None:
-        if self.stage is None:
-            self.stage = ProfileStage(self._config, self.get_logger().warn)
-        else:
-            self.stage.apply(self._config)
-            self._restart_timer()
+        restart = self.stage is not None
+        super().configured()
+        if restart:
+            self._restart_timer()  # source or rate may have changed
 
     def _restart_timer(self) -> None:
         """Timer for synthetic/file sources, the ranger subscription for 'range' (only what is used)."""

@@ -24,7 +24,6 @@ class TyreResponse(RoughtracNode):
     PARAMETERS = TYRE | COMMON
 
     def __init__(self, **kwargs: Any) -> None:
-        self.stage: ResponseStage | None = None
         super().__init__("tyre_response", **kwargs)
         self.frames_in, self.frames_out = RateMeter(), RateMeter()
         self.last_header: dict[str, float] | None = None
@@ -34,11 +33,8 @@ class TyreResponse(RoughtracNode):
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
         return {"_config": TyreConfig.build(values)}
 
-    def configured(self) -> None:
-        if self.stage is None:
-            self.stage = ResponseStage(self._config)
-        else:
-            self.stage.apply(self._config)
+    def make_stage(self, config: TyreConfig) -> Any:
+        return ResponseStage(config)
 
     def _on_frame(self, msg: Float64MultiArray) -> None:
         frame = frames.decode(msg, "enveloped_psd")
