@@ -17,7 +17,7 @@ from .model import iso8608
 from .model.envelope import Envelope
 from .model.errors import RoughtracError, positive
 from .model.profile import profile_rms
-from .model.psd import fit_power_law, log_bands, spatial_psd
+from .model.psd import fit_power_law, spatial_psd
 from .model.response import FrequencyBand, trapezoid_weights, vertical_gain_sq
 from .model.road import PowerLawRoad, Road, SineRoad, SmoothRoad, TabulatedRoad
 from .model.traction import OperatingPoint, Prediction, traction_from_response
@@ -179,4 +179,4 @@ def iso_letter(index: float) -> str:
 
 
 __all__ = ["RoadInfo", "analytic_road_info", "measured_road_info", "profile_frame", "enveloped_frame",
-           "response_frame", "traction", "resonance_ratio", "near_resonance", "iso_letter", "log_bands"]
+           "response_frame", "traction", "resonance_ratio", "near_resonance", "iso_letter", "add_line"]

@@ -218,6 +218,10 @@ def spin_main(factory: Callable[[], Node], args: list[str] | None = None) -> int
     except RoughtracError as exc:
         print(f"roughtrac: error: {exc}", flush=True)
         return 2
+    except Exception:
+        if rclpy.ok():
+            raise
+        # A signal shut the context down while a callback was publishing: that is the shutdown.
     finally:
         if node is not None:
             node.destroy_node()

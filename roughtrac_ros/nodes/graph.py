@@ -73,6 +73,10 @@ def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool 
     except RoughtracError as exc:
         print(f"roughtrac: error: {exc}", file=sys.stderr, flush=True)
         return 2
+    except Exception:
+        if rclpy.ok():
+            raise
+        # A signal shut the context down while a callback was publishing: that is the shutdown.
     finally:
         # Detach the nodes before the executor stops, so no pending callback meets a destroyed node.
         for node in nodes:
