@@ -11,7 +11,7 @@ import pytest
 from appendix_f import INCONSISTENT_ETA, INCONSISTENT_IDENTITY, ROLLING_RADIUS, runs
 from roughtrac_ros.cli import main
 from roughtrac_ros.model import OperatingPoint, PowerLawRoad, SineRoad, Tyre, predict
-from roughtrac_ros.model.advice import SLIPS, advise
+from roughtrac_ros.model.advice import PRESSURE_POINTS, SLIPS, advise
 from roughtrac_ros.model.measured import dbp_psd, measured_traction
 from roughtrac_ros.model.simulate import nonlinear_std
 from roughtrac_ros.model.traction import efficiencies
@@ -75,7 +75,7 @@ def test_advice_equals_a_brute_force_search():
     a = advise(road, op, (80e3, 310.3e3))
     slip_eta = [predict(road, OperatingPoint(137.9e3, 4.0, float(s))).eta_n for s in SLIPS]
     assert a.optimum_slip == pytest.approx(float(SLIPS[int(np.argmax(slip_eta))]))
-    pressures = np.linspace(80e3, 310.3e3, 48)
+    pressures = np.linspace(80e3, 310.3e3, PRESSURE_POINTS)
     p_eta = [predict(road, OperatingPoint(float(p), 4.0, 0.2)).eta_n for p in pressures]
     assert a.best_pressure == pytest.approx(float(pressures[int(np.argmax(p_eta))]))
     assert a.eta_n_gain == pytest.approx(max(p_eta) - predict(road, op).eta_n, abs=1e-12)

@@ -15,8 +15,8 @@ from .road import Road, SineRoad, TabulatedRoad
 from .traction import OperatingPoint, predict
 from .tyre import Tyre
 
-SLIPS = np.linspace(0.005, 0.6, 120)
-PRESSURE_POINTS = 48
+SLIPS = np.linspace(0.005, 0.595, 60)  # 1 % steps: finer than an operator can hold
+PRESSURE_POINTS = 24  # ~10 kPa steps over a typical range, as coarse as inflation systems
 RESONANCE_BAND = 0.15  # ± share of f_n around V/λ = f_n, as the diagnostics warn
 
 
