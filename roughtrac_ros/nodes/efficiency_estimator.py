@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 from typing import Any
 
+import collections
 import math
 
 from geometry_msgs.msg import WrenchStamped
@@ -19,6 +20,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from .. import frames
+from ..model.errors import RoughtracError
 from ..pipeline import iso_letter, near_resonance, resonance_ratio
 from ..stages import EfficiencyStage, TyreConfig
 from .common import OK, SENSOR_QOS, WARN, RateMeter, RoughtracNode, spin_main, stamp_of, topic
@@ -42,6 +44,11 @@ class EfficiencyEstimator(RoughtracNode):
         self.subscription(JointState, "joint_states", self._on_joints, SENSOR_QOS)
         self.subscription(WrenchStamped, "drawbar", self._on_drawbar, SENSOR_QOS)
         self.subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
+        # The measured state and the advice are computed in a callback of their own, woken by a
+        # guard condition: executors run a node's guard conditions after its ready subscriptions,
+        # so η_n reaches local subscribers (and the next frame is taken) before this work.
+        self._pending: collections.deque = collections.deque(maxlen=8)
+        self._extras = self.create_guard_condition(self._publish_extras)
 
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
         return {"_config": TyreConfig.build(values)}
@@ -66,12 +73,23 @@ class EfficiencyEstimator(RoughtracNode):
         frame = frames.decode(msg, "response_psd")
         self.frames_in.tick()
         pred, state = self.stage.process(frame, self.now())
-        self.state_pub.publish(frames.encode(state))  # η_n first: the extras below must not delay it
+        self.state_pub.publish(frames.encode(state))
         self.eta_pub.publish(Float64(data=float(pred.eta_n)))
-        for name, extra in self.stage.extras(frame, pred):
-            self.extra_pubs[name].publish(frames.encode(extra))
-            if name == "measured_state":
-                self.measured_eta_pub.publish(Float64(data=float(extra.values["eta_n"])))
+        self._pending.append((frame, pred))
+        self._extras.trigger()
+
+    def _publish_extras(self) -> None:
+        while self._pending:
+            frame, pred = self._pending.popleft()
+            try:
+                extras = self.stage.extras(frame, pred)
+            except RoughtracError as exc:
+                self.reject("measured or advice", exc)
+                continue
+            for name, extra in extras:
+                self.extra_pubs[name].publish(frames.encode(extra))
+                if name == "measured_state":
+                    self.measured_eta_pub.publish(Float64(data=float(extra.values["eta_n"])))
 
     def diagnostic_values(self) -> tuple[bytes, str, dict[str, Any]]:
         stage = self.stage
