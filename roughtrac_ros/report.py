@@ -16,7 +16,6 @@ from .bag.replay import ReplayResult, replay_offline
 from .model.advice import road_of_frame
 from .model.iso8608 import CLASSES, N0, WAVINESS, class_limits
 from .model.traction import OperatingPoint, predict
-from .pipeline import iso_letter
 from .stages import TyreConfig
 
 

@@ -373,13 +373,16 @@ class EfficiencyStage:
         while len(self.profiles) > 32:
             self.profiles.popitem(last=False)
 
-    def measure(self, at: float, band: tuple[float, float] | None = None) -> MeasuredTraction | None:
-        """Measured traction over the ``measured_window`` seconds before ``at`` (None without data);
-        σ_DBP over ``band`` [Hz] when given."""
+    def _window(self, at: float) -> tuple[np.ndarray, list, list, list]:
+        """Drawbar stamps and values, speeds and wheel readings of the window before ``at``."""
         start = at - self.config.values["measured_window"]
         times, dbp = self.drawbar.between(start, at)
-        _, speed = self.speeds.between(start, at)
-        _, wheel = self.wheels.between(start, at)
+        return times, dbp, self.speeds.between(start, at)[1], self.wheels.between(start, at)[1]
+
+    def measure(self, at: float, band: tuple[float, float] | None = None, window: tuple | None = None) -> MeasuredTraction | None:
+        """Measured traction over the ``measured_window`` seconds before ``at`` (None without data);
+        σ_DBP over ``band`` [Hz] when given."""
+        times, dbp, speed, wheel = window if window is not None else self._window(at)
         if len(dbp) < 2 or not speed or not wheel:
             return None
         pressure = float(self.last["header"]["inflation_pressure"]) if self.last else float(self.config.values["inflation_pressure"])
@@ -388,9 +391,9 @@ class EfficiencyStage:
                                           np.array([w[0] for w in wheel]), rolling, times, band)
         return self.measured
 
-    def measured_psd(self, at: float) -> tuple[np.ndarray, np.ndarray] | None:
+    def measured_psd(self, at: float, window: tuple | None = None) -> tuple[np.ndarray, np.ndarray] | None:
         """PSD of the measured DBP over the window before ``at`` (Fig. 6.5.15), or None."""
-        t, dbp = self.drawbar.between(at - self.config.values["measured_window"], at)
+        t, dbp, _, _ = window if window is not None else self._window(at)
         return dbp_psd(t, np.array(dbp)) if len(dbp) >= 16 else None
 
     def advise(self, response: Frame, slip: float, torque: float | None) -> Advice | None:
@@ -433,13 +436,14 @@ class EfficiencyStage:
         out: list[tuple[str, Frame]] = []
         at = frame_time(response)
         header = dict(response.header)
-        m = self.measure(at, (float(response.axis[0]), float(response.axis[-1])))  # the prediction's band
+        window = self._window(at)  # read once, for the measured state and the DBP PSD
+        m = self.measure(at, (float(response.axis[0]), float(response.axis[-1])), window)  # the prediction's band
         if m is not None:
             out.append(("measured_state", state_frame(
                 "measured_state", header, eta_n=m.eta_n, eta=m.eta, dbp_mean=m.dbp_mean, dbp_std=m.dbp_std, speed=m.speed,
                 torque=m.torque, omega=m.omega, slip=m.slip, samples=m.samples, window=self.config.values["measured_window"],
                 predicted_eta_n=float(predicted.eta_n))))
-            psd = self.measured_psd(at)
+            psd = self.measured_psd(at, window)
             if psd is not None and psd[0].size >= 2:
                 out.append(("measured_dbp_psd", table_frame("measured_dbp_psd", header, psd[0][1:], psd_dbp=psd[1][1:])))
         a = self.advise(response, self.last["slip"], self.last["torque"])

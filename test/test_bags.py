@@ -14,7 +14,7 @@ pytest.importorskip("rosbags")
 
 from roughtrac_ros import frames  # noqa: E402
 from roughtrac_ros.bag import cdr  # noqa: E402
-from roughtrac_ros.bag.io import INPUT_TYPES, BagError, BagReader, BagWriter, build, typestore  # noqa: E402
+from roughtrac_ros.bag.io import INPUT_TYPES, BagReader, BagWriter, build, typestore  # noqa: E402
 from roughtrac_ros.bag.replay import Chain, replay_offline  # noqa: E402
 from roughtrac_ros.bag.samples import RUNS, SURFACES, write_run  # noqa: E402
 from roughtrac_ros.cli import main  # noqa: E402

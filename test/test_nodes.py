@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -13,7 +11,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import FluidPressure, JointState, Range
-from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64, Float64MultiArray
 
 from roughtrac_ros import frames
 from roughtrac_ros.model import OperatingPoint, PowerLawRoad, SineRoad, Tyre, predict
@@ -119,7 +117,7 @@ def _garbage(kind):
     if kind == "short":
         msg.data = [1.0, 1.0, 3.0]
         return msg
-    good = frames.table_frame("profile_psd", frames.new_header(speed=5.0), np.array([0.1, 0.2]), psd_y1=np.array([1.0, -2.0 * 0]))
+    good = frames.table_frame("profile_psd", frames.new_header(speed=5.0), np.array([0.1, 0.2]), psd_y1=np.array([1.0, 0.0]))
     msg = frames.encode(good)
     msg.data[-1] = -1.0  # a negative PSD value
     return msg

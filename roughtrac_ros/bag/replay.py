@@ -121,9 +121,8 @@ class Chain:
                 self.efficiency.on_joints(r.name, r.velocity, r.effort, now, r.stamp)
             elif topic == "tyre_pressure":
                 self.envelope.on_pressure(float(r.fluid_pressure), now, r.stamp)
-        except RoughtracError as exc:
-            self.rejected[topic] += 1
-            self.last_rejection = f"{topic}: {exc}"
+        except RoughtracError:
+            self.rejected[topic] += 1  # a bad message is counted and skipped, as the nodes do
         return None
 
     def _downstream(self, profile: Frame, now: float) -> list[tuple[str, Frame]]:
