@@ -4,6 +4,10 @@ baseline measured in the same run on this machine (``make bench-graph``).
 * End-to-end latency (profile window stamped → traction/state received, wall clock) and lost
   frames at RATE frames/s: the four nodes as four processes and composed (``roughtrac run``),
   against a bare rclpy four-hop relay of the same message size, as four processes and composed.
+  This machine's tail latency swings by tens of per cent from one minute to the next, so each
+  configuration runs ROUNDS times, interleaved with its baseline, and the ratio is of the medians.
+  A last configuration has every window a new road (a generated profile: one Welch PSD and one
+  fresh advice per frame), where the analytic road repeats one PSD.
 * CPU of profile_publisher (source ``range``) under 1 kHz ``range`` + 50 Hz ``odom`` and
   ``joint_states``, against a bare rclpy subscriber taking the same messages.
 * RSS of the composed graph.
@@ -24,8 +28,9 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 RATE = 100.0  # frames/s
-SECONDS = 12.0
-WARMUP = 4.0
+SECONDS = 10.0
+WARMUP = 4.0  # s: start-up and discovery of four processes, not measured
+ROUNDS = 3
 PY = sys.executable
 
 
@@ -70,7 +75,7 @@ GRAPH_PARAMS = ["-p", "road_class:=D", "-p", f"publish_rate:={RATE}", "-p", "dia
 class Sink:
     """Collects latency [ms] and sequence numbers of frames on one topic."""
 
-    def __init__(self, topic: str, roughtrac: bool) -> None:
+    def __init__(self, topic: str) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from std_msgs.msg import Float64MultiArray
@@ -84,8 +89,8 @@ class Sink:
         self.executor.add_node(self.node)
         self.latency: list[float] = []
         self.sequence: list[int] = []
+        self.arrival: list[float] = []
         self.recording = False
-        self.roughtrac = roughtrac
         self.node.create_subscription(Float64MultiArray, topic, self._on, FRAME_QOS)
 
     def _on(self, msg) -> None:
@@ -93,11 +98,10 @@ class Sink:
         if not self.recording:
             return
         d = msg.data
-        off = msg.layout.data_offset if self.roughtrac else 0
-        del off
-        stamp = int(d[2]) * 1_000_000_000 + int(d[3])  # stamp_sec, stamp_nanosec in both layouts
+        stamp = int(d[2]) * 1_000_000_000 + int(d[3])  # stamp_sec, stamp_nanosec: a frame's and the relay's
         self.latency.append((now - stamp) / 1e6)
         self.sequence.append(int(d[4]))
+        self.arrival.append(now / 1e9)
 
     def run(self, seconds: float, record: bool) -> None:
         self.recording = record
@@ -118,12 +122,14 @@ class Sink:
         expected = int(seq.max() - seq.min() + 1) if seq.size else 0
         return {"p50": float(np.percentile(lat, 50)) if lat.size else float("nan"),
                 "p99": float(np.percentile(lat, 99)) if lat.size else float("nan"),
-                "rate": seq.size / SECONDS, "lost": expected - len(set(seq.tolist())), "received": seq.size}
+                # sustained: frames over the time from the first to the last, so a late start is not a low rate
+                "rate": (seq.size - 1) / (self.arrival[-1] - self.arrival[0]) if seq.size > 1 else 0.0,
+                "lost": expected - len(set(seq.tolist())), "received": seq.size}
 
 
-def measure(procs_args: list[list[str]], topic: str, roughtrac: bool, rss: bool = False) -> dict[str, float]:
+def measure(procs_args: list[list[str]], topic: str, rss: bool = False) -> dict[str, float]:
     procs = [spawn(a) for a in procs_args]
-    sink = Sink(topic, roughtrac)
+    sink = Sink(topic)
     try:
         sink.run(WARMUP, record=False)
         sink.run(SECONDS, record=True)
@@ -149,44 +155,66 @@ def cpu_under_load(subscriber_args: list[str], seconds: float = 10.0) -> tuple[f
     return used / seconds, 0
 
 
+def configurations() -> dict[str, tuple[list[list[str]], str]]:
+    """name → (process command lines, the topic whose stamps the sink takes)."""
+    bare = [PY, str(HERE / "bare_ros.py"), "relay-graph"]
+    nodes = ("enveloping_filter", "tyre_response", "efficiency_estimator", "profile_publisher")
+    run = [PY, "-m", "roughtrac_ros.cli", "run", "--quiet", "--ros-args"]
+    changing = GRAPH_PARAMS + ["-p", "synthetic_mode:=profile"]
+    return {
+        "bare relay, 4 processes": ([bare + [r, str(RATE)] for r in ("relay1", "relay2", "relay3", "source")], "hop3"),
+        "roughtrac, 4 processes": ([node_args(n, GRAPH_PARAMS) for n in nodes], "traction/state"),
+        "bare relay, composed": ([bare + ["composed", str(RATE)]], "hop3"),
+        "roughtrac, composed (run)": ([run + GRAPH_PARAMS], "traction/state"),
+        "roughtrac, 4 processes, new road per frame": ([node_args(n, changing) for n in nodes], "traction/state"),
+    }
+
+
 def main() -> int:
     from domain_coordinator import domain_id
 
+    rounds: dict[str, list[dict[str, float]]] = {}
     with contextlib.ExitStack() as stack:
         os.environ["ROS_DOMAIN_ID"] = str(stack.enter_context(domain_id()))
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-        bare = [PY, str(HERE / "bare_ros.py"), "relay-graph"]
-        results = {
-            "bare relay, 4 processes": measure([bare + [r, str(RATE)] for r in ("relay1", "relay2", "relay3", "source")], "hop3", False),
-            "bare relay, composed": measure([bare + ["composed", str(RATE)]], "hop3", False),
-            "bare relay, composed, stock executor": measure([bare + ["composed-stock", str(RATE)]], "hop3", False),
-            "roughtrac, 4 processes": measure([node_args(n, GRAPH_PARAMS) for n in
-                                                ("enveloping_filter", "tyre_response", "efficiency_estimator", "profile_publisher")],
-                                               "traction/state", True),
-            "roughtrac, composed (run)": measure([[PY, "-m", "roughtrac_ros.cli", "run", "--quiet", "--ros-args"] + GRAPH_PARAMS],
-                                                  "traction/state", True, rss=True),
-        }
+        for _ in range(ROUNDS):
+            for name, (args, topic_name) in configurations().items():
+                rounds.setdefault(name, []).append(measure(args, topic_name, rss=name.endswith("(run)")))
+        stock = measure([[PY, str(HERE / "bare_ros.py"), "relay-graph", "composed-stock", str(RATE)]], "hop3")
         cpu_bare, _ = cpu_under_load([PY, str(HERE / "bare_ros.py"), "subscriber"])
         cpu_ours, _ = cpu_under_load(node_args("profile_publisher", ["-p", "source:=range", "-p", "grid_dx:=0.005"]))
 
-    print(f"roughtrac node-graph benchmark ({RATE:g} frames/s for {SECONDS:g} s after {WARMUP:g} s warm-up; this machine, this run)")
-    print(f"  {'':38}{'p50 ms':>9}{'p99 ms':>9}{'frames/s':>10}{'lost':>6}")
-    for name, r in results.items():
-        print(f"  {name:38}{r['p50']:9.2f}{r['p99']:9.2f}{r['rate']:10.1f}{r['lost']:6d}")
+    def median(name: str, key: str) -> float:
+        return float(np.median([r[key] for r in rounds[name]]))
+
+    print(f"roughtrac node-graph benchmark ({RATE:g} frames/s for {SECONDS:g} s after {WARMUP:g} s warm-up, "
+          f"{ROUNDS} interleaved rounds; this machine, this run)")
+    print(f"  {'':44}{'p50 ms':>8}{'p99 ms':>8}   {'p99 of each round':<20}{'frames/s':>9}{'lost':>6}")
+    for name, rs in rounds.items():
+        each = " ".join(f"{r['p99']:.2f}" for r in rs)
+        print(f"  {name:44}{median(name, 'p50'):8.2f}{median(name, 'p99'):8.2f}   {each:<20}"
+              f"{min(r['rate'] for r in rs):9.1f}{sum(r['lost'] for r in rs):6d}")
+    print(f"  {'bare relay, composed, rclpy executor':44}{stock['p50']:8.2f}{stock['p99']:8.2f}   {'(one round)':<20}"
+          f"{stock['rate']:9.1f}{stock['lost']:6d}")
     print("  (composed runs use roughtrac's PoolExecutor, 2 threads; rclpy 7.1's own MultiThreadedExecutor")
     print("   is shown for comparison: it starves its pool, ros2/rclpy#1452)")
-    for ours, base in (("roughtrac, 4 processes", "bare relay, 4 processes"), ("roughtrac, composed (run)", "bare relay, composed")):
-        ratio = results[ours]["p99"] / results[base]["p99"]
-        print(f"  p99 {ours} / {base}: {ratio:.2f}× (aim ≤ 1.5×: {'met' if ratio <= 1.5 else 'MISSED'})")
-    lost = sum(results[k]["lost"] for k in results if k.startswith("roughtrac"))
-    slow = [k for k in results if k.startswith("roughtrac") and results[k]["rate"] < 0.98 * RATE]
+    for ours, base in (("roughtrac, 4 processes", "bare relay, 4 processes"), ("roughtrac, composed (run)", "bare relay, composed"),
+                       ("roughtrac, 4 processes, new road per frame", "bare relay, 4 processes")):
+        ratio = median(ours, "p99") / median(base, "p99")
+        per_round = " ".join(f"{o['p99'] / b['p99']:.2f}" for o, b in zip(rounds[ours], rounds[base]))
+        verdict = f"aim ≤ 1.5×: {'met' if ratio <= 1.5 else 'MISSED'}" if "new road" not in ours else \
+            "not the aim's case: a live ranger makes a window every 0.1-10 s, not every 10 ms"
+        print(f"  p99 {ours} / {base}: {ratio:.2f}× (rounds: {per_round}; {verdict})")
+    ours_runs = [r for name, rs in rounds.items() if name.startswith("roughtrac") for r in rs]
+    lost = sum(r["lost"] for r in ours_runs)
+    slow = sorted({name for name, rs in rounds.items() if name.startswith("roughtrac") for r in rs if r["rate"] < 0.98 * RATE})
     print(f"  frames lost by roughtrac at {RATE:g} frames/s: {lost}; sustained rate below {RATE:g}/s: {slow or 'none'} "
           f"(aim 0 lost at full rate: {'met' if lost == 0 and not slow else 'MISSED'})")
     ratio = cpu_ours / cpu_bare
     print(f"  CPU at 1 kHz range + 50 Hz odom/joint_states: profile_publisher {cpu_ours * 100:.1f} % of a core, "
           f"bare subscriber {cpu_bare * 100:.1f} %: {ratio:.2f}× (aim ≤ 1.3×: {'met' if ratio <= 1.3 else 'MISSED'})")
-    rss = results["roughtrac, composed (run)"]["rss_mb"]
-    print(f"  RSS of the composed graph: {rss:.0f} MB (aim < 160 MB: {'met' if rss < 160 else 'MISSED'})")
+    rss = max(r["rss_mb"] for r in rounds["roughtrac, composed (run)"])
+    print(f"  RSS of the composed graph: {rss:.0f} MB, the largest of the rounds (aim < 160 MB: {'met' if rss < 160 else 'MISSED'})")
     return 0
 
 

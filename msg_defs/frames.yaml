@@ -6,7 +6,7 @@
 # layout.dim[0]: label "<axis name> [<unit>]" (or "fields" for a state vector), size rows, stride rows*cols
 # layout.dim[1]: label "<col name> [<unit>], …" naming every column, size cols, stride cols
 # (a state vector has one dim: label "<field> [<unit>], …", size = number of fields)
-format_version: 1
+format_version: 2  # 2: enveloped_psd and response_psd carry psd_y1 along
 
 header:
   - {name: layout_id, unit: "1", doc: "which layout below (its id)"}
@@ -38,14 +38,14 @@ layouts:
     id: 2
     topic: roughness/enveloped_psd
     axis: {name: spatial_frequency, unit: c/m}
-    columns: [{name: psd_y2, unit: m^3}]
-    doc: "|H_E|^2 * S_y1: the profile the tyre actually follows (eq. 3.2/3.6)"
+    columns: [{name: psd_y2, unit: m^3}, {name: psd_y1, unit: m^3}]
+    doc: "|H_E|^2 * S_y1: the profile the tyre actually follows (eq. 3.2/3.6); S_y1 carried along for the advice"
   response_psd:
     id: 3
     topic: roughness/response_psd
     axis: {name: frequency, unit: Hz}
-    columns: [{name: psd_z, unit: m^2/Hz}]
-    doc: "S_z(f) of z = y2 - y3, the tyre's relative vertical displacement (eq. 4.33)"
+    columns: [{name: psd_z, unit: m^2/Hz}, {name: psd_y1, unit: m^3}]
+    doc: "S_z(f) of z = y2 - y3, the tyre's relative vertical displacement (eq. 4.33); S_y1 at Omega = f/V carried along for the advice"
   traction_state:
     id: 4
     topic: traction/state

@@ -32,7 +32,7 @@ class Column:
     name: str
     unit: str
 
-    @property
+    @functools.cached_property
     def label(self) -> str:
         """``name [unit]`` as written in dim labels."""
         return f"{self.name} [{self.unit}]"
@@ -53,6 +53,13 @@ class Layout:
     def is_table(self) -> bool:
         """Tables have an axis; state vectors do not."""
         return self.axis is not None
+
+    @functools.cached_property
+    def dim_labels(self) -> tuple[str, ...]:
+        """The labels of layout.dim: (axis, every column) for a table, (every field,) for a state vector."""
+        if self.axis is None:
+            return (", ".join(c.label for c in self.columns),)
+        return (self.axis.label, ", ".join([self.axis.label] + [c.label for c in self.columns]))
 
 
 @dataclass(frozen=True)
@@ -135,8 +142,11 @@ def new_header(**fields: float) -> dict[str, float]:
 def table_frame(name: str, header: dict[str, float], axis: np.ndarray, **columns: np.ndarray) -> Frame:
     """Build (and validate) a table frame of layout ``name``."""
     lay = layout(name)
+    wanted = [c.name for c in lay.columns]
+    if sorted(columns) != sorted(wanted):
+        raise FrameError(f"{name}: columns {sorted(columns)} given, the layout has {wanted}")
     frame = Frame(layout=name, header=_stamped(header, lay), axis=np.asarray(axis, dtype=float),
-                  values={c.name: np.asarray(columns[c.name], dtype=float) for c in lay.columns})
+                  values={c: np.asarray(columns[c], dtype=float) for c in wanted})
     _check(frame, lay)
     return frame
 
@@ -162,30 +172,41 @@ def to_arrays(frame: Frame) -> tuple[list[tuple[str, int, int]], int, np.ndarray
     """(dims as (label, size, stride), data_offset, data) of a frame."""
     lay = layout(frame.layout)
     defs = definitions()
-    head = np.array([frame.header[name] for name in defs.header], dtype=float)
-    head[0], head[1] = lay.id, defs.format_version
+    h = len(defs.header)
+    header = frame.header
     if lay.is_table:
-        cols = [frame.axis] + [frame.values[c.name] for c in lay.columns]
-        table = np.column_stack(cols)
-        rows, width = table.shape
-        dims = [(lay.axis.label, rows, rows * width), (", ".join([lay.axis.label] + [c.label for c in lay.columns]), width, width)]
-        body = table.ravel()
+        rows, width = frame.axis.size, 1 + len(lay.columns)
+        data = np.empty(h + rows * width)
+        table = data[h:].reshape(rows, width)
+        table[:, 0] = frame.axis
+        for i, c in enumerate(lay.columns, 1):
+            table[:, i] = frame.values[c.name]
+        dims = [(lay.dim_labels[0], rows, rows * width), (lay.dim_labels[1], width, width)]
     else:
-        body = np.array([frame.values[c.name] for c in lay.columns], dtype=float)
-        dims = [(", ".join(c.label for c in lay.columns), body.size, body.size)]
-    return dims, head.size, np.concatenate([head, body])
+        data = np.empty(h + len(lay.columns))
+        data[h:] = [frame.values[c.name] for c in lay.columns]
+        dims = [(lay.dim_labels[0], len(lay.columns), len(lay.columns))]
+    data[:h] = [header[name] for name in defs.header]
+    data[0], data[1] = lay.id, defs.format_version
+    return dims, h, data
 
 
 def encode(frame: Frame) -> Any:
     """A std_msgs/Float64MultiArray carrying ``frame``."""
-    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-
+    Float64MultiArray, MultiArrayDimension = _message_types()
     dims, offset, data = to_arrays(frame)
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride) for label, size, stride in dims]
     msg.layout.data_offset = offset
     msg.data = array.array("d", data.tobytes())  # the setter's fast path (a list is checked value by value)
     return msg
+
+
+@functools.lru_cache(maxsize=1)
+def _message_types() -> tuple[Any, Any]:
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension  # ROS only where a frame is encoded
+
+    return Float64MultiArray, MultiArrayDimension
 
 
 def decode(msg: Any, name: str) -> Frame:
@@ -213,7 +234,7 @@ def decode(msg: Any, name: str) -> Frame:
     body = data[offset:]
     if lay.is_table:
         width = 1 + len(lay.columns)
-        expect_labels = (lay.axis.label, ", ".join([lay.axis.label] + [c.label for c in lay.columns]))
+        expect_labels = lay.dim_labels
         if len(dims) != 2:
             raise FrameError(f"{name}: expected 2 dims, got {len(dims)}")
         (l0, rows, s0), (l1, cols, s1) = dims
@@ -223,11 +244,11 @@ def decode(msg: Any, name: str) -> Frame:
             raise FrameError(f"{name}: dims size/stride ({rows}, {s0}), ({cols}, {s1}) do not describe {width} columns")
         if body.size != rows * width:
             raise FrameError(f"{name}: dims say {rows}×{width} = {rows * width} values, data has {body.size}")
-        table = body.reshape(rows, width)
-        frame = Frame(layout=name, header=header, axis=table[:, 0].copy(),
-                      values={c.name: table[:, i + 1].copy() for i, c in enumerate(lay.columns)})
+        columns = body.reshape(rows, width).T.copy()  # one copy: each column contiguous, the message not aliased
+        frame = Frame(layout=name, header=header, axis=columns[0],
+                      values={c.name: columns[i] for i, c in enumerate(lay.columns, 1)})
     else:
-        expect = ", ".join(c.label for c in lay.columns)
+        expect = lay.dim_labels[0]
         if len(dims) != 1 or dims[0][0] != expect or dims[0][1] != len(lay.columns) or dims[0][2] != len(lay.columns):
             raise FrameError(f"{name}: expected one dim {expect!r} of size {len(lay.columns)}")
         if body.size != len(lay.columns):
@@ -252,6 +273,12 @@ def _check(frame: Frame, lay: Layout) -> None:
     axis = frame.axis
     if axis.ndim != 1 or axis.size < 2:
         raise FrameError(f"{lay.name}: needs at least 2 rows, got {axis.size}")
+    columns = [frame.values[c.name] for c in lay.columns]
+    # Every frame of every hop passes here: one cheap test of the whole table first (NaN fails
+    # every comparison), and the fault is looked for only in a table that fails it.
+    if ((axis[1:] > axis[:-1]).all() and 0.0 <= axis[0] and axis[-1] < math.inf
+            and all(col.shape == axis.shape and 0.0 <= col.min() and col.max() < math.inf for col in columns)):
+        return
     if not np.all(np.isfinite(axis)):
         raise FrameError(f"{lay.name}: {lay.axis.name} axis has a non-finite value")
     if np.any(np.diff(axis) <= 0.0):

@@ -131,16 +131,17 @@ def enveloped_frame(frame: Frame, tyre: Tyre, envelope: Envelope, pressure: floa
     state = tyre.at(pressure)
     gain = envelope.gain(frame.axis, state.half_contact, state.pressure)
     header = frame.with_header(inflation_pressure=pressure)
-    return table_frame("enveloped_psd", header, frame.axis, psd_y2=gain**2 * frame.values["psd_y1"])
+    psd_y1 = frame.values["psd_y1"]
+    return table_frame("enveloped_psd", header, frame.axis, psd_y2=gain**2 * psd_y1, psd_y1=psd_y1)
 
 
 def response_frame(frame: Frame, tyre: Tyre) -> Frame:
-    """Stage 3: S_z(f) = |H_z/y2|²·S_y2(f), f = VΩ, S(f) = S(Ω)/V (eqs. 2.3-2.4, 4.33)."""
+    """Stage 3: S_z(f) = |H_z/y2|²·S_y2(f), f = VΩ, S(f) = S(Ω)/V (eqs. 2.3-2.4, 4.33); S_y1(Ω) rides along."""
     speed = float(positive("frame speed", frame.header["speed"], "m/s"))
     state = tyre.at(float(positive("frame inflation pressure", frame.header["inflation_pressure"], "Pa")))
     f = frame.axis * speed
     s_z = vertical_gain_sq(f, state.natural_frequency, state.damping_ratio) * frame.values["psd_y2"] / speed
-    return table_frame("response_psd", dict(frame.header), f, psd_z=s_z)
+    return table_frame("response_psd", dict(frame.header), f, psd_z=s_z, psd_y1=frame.values["psd_y1"])
 
 
 def traction(frame: Frame, tyre: Tyre, slip: float, torque: float | None) -> tuple[Prediction, Frame]:

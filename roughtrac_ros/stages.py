@@ -233,6 +233,11 @@ class ProfileStage:
         return frame
 
 
+def _same(a: tuple[Any, ...], b: tuple[Any, ...]) -> bool:
+    """Equal inputs: the config object itself (a parameter set makes a new one), then the values."""
+    return a[0] is b[0] and a[1:] == b[1:]
+
+
 @dataclass(frozen=True)
 class TyreConfig:
     """Tyre (and envelope) the parameters describe, checked at the fallback pressure."""
@@ -330,9 +335,9 @@ class EfficiencyStage:
         self.slip_clamped = 0
         self.last: dict[str, Any] | None = None
         self.drawbar, self.speeds, self.wheels = Samples(), Samples(), Samples()
-        self.profiles: collections.OrderedDict[int, Frame] = collections.OrderedDict()
         self.measured: MeasuredTraction | None = None
         self.advice: Advice | None = None
+        self._advised: tuple[Any, ...] | None = None  # what self.advice was computed from
 
     def apply(self, config: TyreConfig) -> None:
         """Adopt new parameters."""
@@ -367,12 +372,6 @@ class EfficiencyStage:
             raise RoughtracError(f"odom speed is {speed}")
         self.speeds.add(stamp if stamp > 0.0 else now, abs(speed), self._keep())
 
-    def on_profile(self, frame: Frame) -> None:
-        """A road PSD frame, kept until its response arrives (for the advice)."""
-        self.profiles[int(frame.header["sequence"])] = frame
-        while len(self.profiles) > 32:
-            self.profiles.popitem(last=False)
-
     def _window(self, at: float) -> tuple[np.ndarray, list, list, list]:
         """Drawbar stamps and values, speeds and wheel readings of the window before ``at``."""
         start = at - self.config.values["measured_window"]
@@ -396,18 +395,23 @@ class EfficiencyStage:
         t, dbp, _, _ = window if window is not None else self._window(at)
         return dbp_psd(t, np.array(dbp)) if len(dbp) >= 16 else None
 
-    def advise(self, response: Frame, slip: float, torque: float | None) -> Advice | None:
-        """Advice on the road of ``response``'s window at its operating point (None if that road PSD is gone)."""
-        profile = self.profiles.pop(int(response.header["sequence"]), None)
-        if profile is None:
-            return None
+    def advise(self, response: Frame, slip: float, torque: float | None) -> Advice:
+        """Advice on the road of ``response``'s window (the S_y1 it carries) at its operating point."""
         h = response.header
-        road, band = road_of_frame(profile.axis, profile.values["psd_y1"], profile.header["road_go"], profile.header["road_n"], h["speed"])
+        psd_y1 = response.values["psd_y1"]
+        inputs = (self.config, response.axis.tobytes(), psd_y1.tobytes(), slip, torque,
+                  *(h[k] for k in ("speed", "inflation_pressure", "road_go", "road_n", "dominant_wavelength")))
+        if self.advice is not None and self._advised is not None and _same(inputs, self._advised):
+            return self.advice  # an unchanged road and operating point (an analytic source's every tick)
+        omega = response.axis / h["speed"]  # the response's rows are the profile's, at f = VΩ
+        road, band = road_of_frame(omega, psd_y1, h["road_go"], h["road_n"], h["speed"])
         v = self.config.values
         op = OperatingPoint(pressure=h["inflation_pressure"], speed=h["speed"], slip=slip, torque=torque)
         self.advice = advise(road, op, (v["advice_pressure_min"], v["advice_pressure_max"]), self.config.tyre,
                              self.config.envelope, band, wavelength=h["dominant_wavelength"])
+        self._advised = inputs
         return self.advice
+
     def operating_point(self, speed: float, pressure: float, now: float, at: float | None = None) -> tuple[float, float | None, str]:
         """(slip, torque or None, source) at the frame's speed [m/s] and pressure [Pa], time ``at``."""
         v = self.config.values
@@ -447,11 +451,10 @@ class EfficiencyStage:
             if psd is not None and psd[0].size >= 2:
                 out.append(("measured_dbp_psd", table_frame("measured_dbp_psd", header, psd[0][1:], psd_dbp=psd[1][1:])))
         a = self.advise(response, self.last["slip"], self.last["torque"])
-        if a is not None:
-            low, high = a.resonance_speed_band or (0.0, 0.0)
-            out.append(("advice", state_frame(
-                "advice", header, optimum_slip=a.optimum_slip, eta_n_at_optimum_slip=a.eta_n_at_optimum_slip,
-                best_pressure=a.best_pressure, eta_n_at_best_pressure=a.eta_n_at_best_pressure, eta_n_now=a.eta_n_now,
-                eta_n_gain=a.eta_n_gain, resonance_speed_low=low, resonance_speed_high=high,
-                dominant_wavelength=a.dominant_wavelength)))
+        low, high = a.resonance_speed_band or (0.0, 0.0)
+        out.append(("advice", state_frame(
+            "advice", header, optimum_slip=a.optimum_slip, eta_n_at_optimum_slip=a.eta_n_at_optimum_slip,
+            best_pressure=a.best_pressure, eta_n_at_best_pressure=a.eta_n_at_best_pressure, eta_n_now=a.eta_n_now,
+            eta_n_gain=a.eta_n_gain, resonance_speed_low=low, resonance_speed_high=high,
+            dominant_wavelength=a.dominant_wavelength)))
         return out

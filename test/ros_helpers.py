@@ -9,18 +9,20 @@ from typing import Any, Callable
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402, F401 (re-exported for tests)
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
+from roughtrac_ros.nodes.executor import LeanExecutor  # noqa: E402
+
 
 class Graph:
-    """Nodes on one executor in a private context."""
+    """Nodes on one executor in a private context: the one our nodes spin on alone, or another."""
 
-    def __init__(self) -> None:
+    def __init__(self, executor: type = LeanExecutor) -> None:
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = executor(context=self.context)
         self.nodes: list[Node] = []
 
     def add(self, factory: Callable[..., Node], **overrides: Any) -> Node:

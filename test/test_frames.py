@@ -23,8 +23,8 @@ def wire(frame):
                                                   data_offset=offset), data=list(data))
 
 
-def column(name):
-    return frames.layout(name).columns[0].name
+def columns(name):
+    return [c.name for c in frames.layout(name).columns]
 
 
 def test_definitions_are_consistent():
@@ -55,10 +55,12 @@ def tables(draw):
 @given(st.sampled_from(TABLES), headers, tables())
 def test_table_round_trip(name, header, table):
     axis, psd = table
-    frame = table_frame(name, new_header(**header), axis, **{column(name): psd})
+    values = {col: psd[::-1] if i % 2 else psd for i, col in enumerate(columns(name))}  # columns kept apart
+    frame = table_frame(name, new_header(**header), axis, **values)
     back = decode(wire(frame), name)
     np.testing.assert_array_equal(back.axis, axis)
-    np.testing.assert_array_equal(back.values[column(name)], psd)
+    for col, psd_col in values.items():
+        np.testing.assert_array_equal(back.values[col], psd_col)
     for key, value in frame.header.items():
         assert (math.isnan(value) and math.isnan(back.header[key])) or back.header[key] == value
 
@@ -130,6 +132,8 @@ def test_decoder_never_crashes(data, offset, dims):
 
 def test_frames_validate_on_build():
     with pytest.raises(FrameError, match="negative"):
-        table_frame("response_psd", new_header(), np.array([1.0, 2.0]), psd_z=np.array([0.0, -1e-9]))
+        table_frame("response_psd", new_header(), np.array([1.0, 2.0]), psd_z=np.array([0.0, -1e-9]), psd_y1=np.ones(2))
+    with pytest.raises(FrameError, match=r"columns \['psd_z'\] given, the layout has \['psd_z', 'psd_y1'\]"):
+        table_frame("response_psd", new_header(), np.array([1.0, 2.0]), psd_z=np.ones(2))
     with pytest.raises(FrameError, match="unknown frame layout"):
         frames.layout("nope")

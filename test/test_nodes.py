@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ros_helpers import Graph, Probe  # skips the module without rclpy
+from ros_helpers import Graph, Probe, SingleThreadedExecutor  # skips the module without rclpy
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
@@ -26,9 +26,10 @@ from roughtrac_ros.nodes.tyre_response import TyreResponse
 NODES = (ProfilePublisher, EnvelopingFilter, TyreResponse, EfficiencyEstimator)
 
 
-@pytest.fixture()
-def graph():
-    g = Graph()
+@pytest.fixture(params=["lean", "stock"])
+def graph(request):
+    """The graph on roughtrac's LeanExecutor (what the nodes spin on alone) and on rclpy's own."""
+    g = Graph() if request.param == "lean" else Graph(SingleThreadedExecutor)
     yield g
     g.close()
 

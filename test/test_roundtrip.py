@@ -54,7 +54,8 @@ def clock():
 
 def frame():
     f = frames.table_frame("response_psd", frames.new_header(speed=4.0, sequence=3, iso_class=4),
-                           np.array([0.1, 0.2, 0.5]), psd_z=np.array([1e-6, 2e-6, 0.0]))
+                           np.array([0.1, 0.2, 0.5]), psd_z=np.array([1e-6, 2e-6, 0.0]),
+                           psd_y1=np.array([3e-5, 1e-5, 2e-6]))
     return frames.encode(f)
 
 

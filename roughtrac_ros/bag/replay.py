@@ -126,7 +126,6 @@ class Chain:
         return None
 
     def _downstream(self, profile: Frame, now: float) -> list[tuple[str, Frame]]:
-        self.efficiency.on_profile(profile)
         enveloped = self.envelope.process(profile, now)
         response = self.response.process(enveloped)
         pred, state = self.efficiency.process(response, now)

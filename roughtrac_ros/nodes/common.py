@@ -18,6 +18,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..frames import FrameError, layout
 from ..model.errors import RoughtracError
+from .executor import LeanExecutor
 from .params import Spec, descriptor
 
 # Frames: reliable so that no window is lost between stages; depth 10 absorbs a burst of a
@@ -212,7 +213,7 @@ def spin_main(factory: Callable[[], Node], args: list[str] | None = None) -> int
     node = None
     try:
         node = factory()
-        rclpy.spin(node)
+        rclpy.spin(node, executor=LeanExecutor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RoughtracError as exc:

@@ -8,11 +8,9 @@ from the rolling radius, eq. 4.5) when fresh, else the ``slip`` and ``torque`` p
 
 from __future__ import annotations
 
+import math
 import sys
 from typing import Any
-
-import collections
-import math
 
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
@@ -40,15 +38,9 @@ class EfficiencyEstimator(RoughtracNode):
         self.measured_eta_pub = self.publisher(Float64, "traction/measured_eta_n")
         self.extra_pubs = {name: self.publisher(Float64MultiArray, topic(name)) for name in ("measured_state", "measured_dbp_psd", "advice")}
         self.subscription(Float64MultiArray, topic("response_psd"), self._on_frame)
-        self.subscription(Float64MultiArray, topic("profile_psd"), self._on_profile)
         self.subscription(JointState, "joint_states", self._on_joints, SENSOR_QOS)
         self.subscription(WrenchStamped, "drawbar", self._on_drawbar, SENSOR_QOS)
         self.subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
-        # The measured state and the advice are computed in a callback of their own, woken by a
-        # guard condition: executors run a node's guard conditions after its ready subscriptions,
-        # so η_n reaches local subscribers (and the next frame is taken) before this work.
-        self._pending: collections.deque = collections.deque(maxlen=8)
-        self._extras = self.create_guard_condition(self._publish_extras)
 
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
         return {"_config": TyreConfig.build(values)}
@@ -66,30 +58,22 @@ class EfficiencyEstimator(RoughtracNode):
         v = msg.twist.twist.linear
         self.stage.on_odom(math.hypot(v.x, v.y), self.now(), stamp_of(msg))
 
-    def _on_profile(self, msg: Float64MultiArray) -> None:
-        self.stage.on_profile(frames.decode(msg, "profile_psd"))
-
     def _on_frame(self, msg: Float64MultiArray) -> None:
         frame = frames.decode(msg, "response_psd")
         self.frames_in.tick()
         pred, state = self.stage.process(frame, self.now())
         self.state_pub.publish(frames.encode(state))
         self.eta_pub.publish(Float64(data=float(pred.eta_n)))
-        self._pending.append((frame, pred))
-        self._extras.trigger()
-
-    def _publish_extras(self) -> None:
-        while self._pending:
-            frame, pred = self._pending.popleft()
-            try:
-                extras = self.stage.extras(frame, pred)
-            except RoughtracError as exc:
-                self.reject("measured or advice", exc)
-                continue
-            for name, extra in extras:
-                self.extra_pubs[name].publish(frames.encode(extra))
-                if name == "measured_state":
-                    self.measured_eta_pub.publish(Float64(data=float(extra.values["eta_n"])))
+        # After η_n is out: the measured state and the advice never delay the prediction.
+        try:
+            extras = self.stage.extras(frame, pred)
+        except RoughtracError as exc:
+            self.reject("measured or advice", exc)
+            return
+        for name, extra in extras:
+            self.extra_pubs[name].publish(frames.encode(extra))
+            if name == "measured_state":
+                self.measured_eta_pub.publish(Float64(data=float(extra.values["eta_n"])))
 
     def diagnostic_values(self) -> tuple[bytes, str, dict[str, Any]]:
         stage = self.stage
