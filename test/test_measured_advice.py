@@ -162,3 +162,47 @@ def test_advice_on_the_bags_moves_the_right_way(replays):
         assert last(f"{surface}_34kPa_3mps", "optimum_slip") >= last(f"{surface}_310kPa_3mps", "optimum_slip")
         assert last(f"{surface}_34kPa_3mps", "eta_n_gain") > last(f"{surface}_310kPa_3mps", "eta_n_gain")
     assert last("sine_34kPa_3mps", "resonance_speed_low") > 0 and last("flat_34kPa_3mps", "resonance_speed_low") == 0
+
+
+def _response_chain(values):
+    """Profile → enveloped → response frames of the stages, for an analytic class D road."""
+    from roughtrac_ros.stages import EnvelopeStage, ProfileConfig, ProfileStage, ResponseStage
+
+    profile = ProfileStage(ProfileConfig.build(values | {"source": "synthetic", "road_class": "D"}))
+    tyre = TyreConfig.build(values)
+    frame = profile.on_tick((100, 0), 100.0)
+    return frame, ResponseStage(tyre).process(EnvelopeStage(tyre).process(frame, 100.0))
+
+
+def test_stage_advice_from_the_response_frame_equals_advise_on_the_road():
+    """The response frame carries S_y1: the estimator's advice is the advice on the profile frame's road."""
+    from roughtrac_ros.model.advice import road_of_frame
+
+    values = defaults() | {"speed": 4.0, "slip": 0.2}
+    profile, response = _response_chain(values)
+    stage = EfficiencyStage(TyreConfig.build(values))
+    stage.process(response, 100.0)
+    got = stage.advise(response, 0.2, None)
+    road, band = road_of_frame(profile.axis, profile.values["psd_y1"], profile.header["road_go"], profile.header["road_n"], 4.0)
+    want = advise(road, OperatingPoint(values["inflation_pressure"], 4.0, 0.2), (values["advice_pressure_min"], values["advice_pressure_max"]),
+                  stage.config.tyre, stage.config.envelope, band)
+    assert got.optimum_slip == want.optimum_slip and got.best_pressure == want.best_pressure
+    assert got.eta_n_gain == pytest.approx(want.eta_n_gain, abs=1e-12)
+
+
+def test_stage_advice_is_recomputed_exactly_when_its_inputs_change():
+    from roughtrac_ros import frames
+
+    values = defaults() | {"speed": 4.0, "slip": 0.2}
+    _, response = _response_chain(values)
+    stage = EfficiencyStage(TyreConfig.build(values))
+    first = stage.advise(response, 0.2, None)
+    assert stage.advise(response, 0.2, None) is first  # the same road and operating point: kept
+    assert stage.advise(response, 0.05, None) is not first  # another slip
+    rougher = frames.table_frame("response_psd", response.header, response.axis, psd_z=response.values["psd_z"],
+                                 psd_y1=4.0 * response.values["psd_y1"])
+    a = stage.advise(rougher, 0.2, None)
+    assert a is not first and a.optimum_slip >= first.optimum_slip  # a rougher road: at least as much slip
+    stage.advise(response, 0.2, None)
+    stage.apply(TyreConfig.build(values | {"advice_pressure_max": 200e3}))  # a parameter set: a new config
+    assert stage.advise(response, 0.2, None).best_pressure <= 200e3
