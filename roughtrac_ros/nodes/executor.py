@@ -1,8 +1,8 @@
 """roughtrac's executors: rclpy's, with two costs of the rclpy 7.1 wheels (Jazzy on PyPI) removed.
 
-* **The wait.** rclpy rebuilds its whole wait set, entity by entity, on every wake-up (for a node
-  with its seven parameter services, ~0.15 ms), and every callback triggers the executor's guard
-  condition, which wakes it once more for nothing. ``LeanExecutor`` keeps the entity lists until
+* **The wait.** Every callback triggers rclpy's executor guard condition, which wakes it once
+  more for nothing, and every wake-up gathers the whole wait set again, entity by entity; one
+  rcl wait costs ~0.1 ms of CPU with Fast DDS. ``LeanExecutor`` keeps the entity lists until
   it is told that something changed (rclpy calls ``wake`` on every create and destroy, and
   ``add_node``/``remove_node``) and waits once per event; while a coroutine callback is still in
   progress it hands the wake-up to rclpy's own code, which resumes such tasks.
