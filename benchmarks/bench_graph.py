@@ -28,9 +28,9 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 RATE = 100.0  # frames/s
-SECONDS = 10.0
+SECONDS = 8.0
 WARMUP = 4.0  # s: start-up and discovery of four processes, not measured
-ROUNDS = 3
+ROUNDS = 5  # the median of five p99s: one or two rounds hit by the machine's other load do not decide it
 PY = sys.executable
 
 

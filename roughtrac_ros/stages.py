@@ -233,11 +233,6 @@ class ProfileStage:
         return frame
 
 
-def _same(a: tuple[Any, ...], b: tuple[Any, ...]) -> bool:
-    """Equal inputs: the config object itself (a parameter set makes a new one), then the values."""
-    return a[0] is b[0] and a[1:] == b[1:]
-
-
 @dataclass(frozen=True)
 class TyreConfig:
     """Tyre (and envelope) the parameters describe, checked at the fallback pressure."""
@@ -321,6 +316,11 @@ class Samples:
         yet when the window is taken, so it never counts, live or offline."""
         pairs = [(t, v) for t, v in zip(self.t, self.v) if start <= t < end]
         return np.array([p[0] for p in pairs]), [p[1] for p in pairs]
+
+
+def _same(a: tuple[Any, ...], b: tuple[Any, ...]) -> bool:
+    """Equal inputs: the config object itself (a parameter set makes a new one), then the values."""
+    return a[0] is b[0] and a[1:] == b[1:]
 
 
 class EfficiencyStage:
