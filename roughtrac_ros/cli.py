@@ -486,7 +486,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--live", action="store_true", help="publish the bag over DDS with /clock, for the node graph on use_sim_time")
     p.add_argument("--rate", type=float, default=1.0, help="with --live: speed factor over recorded time (default 1)")
     p.add_argument("--loop", action="store_true", help="with --live: start again at the end")
-    p.add_argument("--wait", type=float, default=3.0, help="with --live: seconds to wait for a subscriber (default 3)")
+    p.add_argument("--wait", type=float, default=3.0, help="with --live: seconds to wait for a subscriber on every topic (default 3)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_replay)

@@ -31,6 +31,9 @@ def message_class(msgtype: str) -> Any:
         raise BagError(f"message type {msgtype} is not available to rclpy here") from exc
 
 
+SETTLE = 0.2  # s after discovery before the first message
+
+
 def replay_live(bag: str | Path, rate: float = 1.0, loop: bool = False, wait: float = 3.0, ros_args: list[str] | None = None) -> int:
     """Publish ``bag`` at ``rate`` × recorded speed with /clock; ``loop`` restarts at the end."""
     if not rate > 0.0:
@@ -45,9 +48,14 @@ def replay_live(bag: str | Path, rate: float = 1.0, loop: bool = False, wait: fl
         clock = node.create_publisher(Clock, "/clock", CLOCK_QOS)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        # Every topic's subscribers first (up to `wait` s): starting when only some are matched lost
+        # the first readings of the others (best effort), and with them whole profile windows.
         end = time.monotonic() + wait
-        while rclpy.ok() and time.monotonic() < end and not any(p.get_subscription_count() for p in pubs.values()):
-            executor.spin_once(timeout_sec=0.05)  # let discovery happen before the first message
+        while rclpy.ok() and time.monotonic() < end and not all(p.get_subscription_count() for p in pubs.values()):
+            executor.spin_once(timeout_sec=0.05)
+        settle = time.monotonic() + SETTLE
+        while rclpy.ok() and time.monotonic() < settle:
+            executor.spin_once(timeout_sec=0.02)  # the readers' side of the match completes too
         passes = 0
         while rclpy.ok():
             _one_pass(bag, pubs, clock, rate)
