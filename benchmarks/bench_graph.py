@@ -142,7 +142,8 @@ def measure(procs_args: list[list[str]], topic: str, rss: bool = False) -> dict[
     return result
 
 
-def cpu_under_load(subscriber_args: list[str], seconds: float = 10.0) -> tuple[float, int]:
+def cpu_under_load(subscriber_args: list[str], seconds: float = 10.0) -> float:
+    """Share of a core [1] the subscriber process uses under the live load."""
     sub = spawn(subscriber_args)
     time.sleep(3.0)  # start-up and discovery are not the live load
     load = spawn([PY, str(HERE / "bare_ros.py"), "load", str(seconds + 2.0)])
@@ -152,7 +153,7 @@ def cpu_under_load(subscriber_args: list[str], seconds: float = 10.0) -> tuple[f
     used = cpu_seconds(sub.pid) - start
     load.wait(timeout=30)
     stop([sub])
-    return used / seconds, 0
+    return used / seconds
 
 
 def configurations() -> dict[str, tuple[list[list[str]], str]]:
@@ -181,8 +182,8 @@ def main() -> int:
             for name, (args, topic_name) in configurations().items():
                 rounds.setdefault(name, []).append(measure(args, topic_name, rss=name.endswith("(run)")))
         stock = measure([[PY, str(HERE / "bare_ros.py"), "relay-graph", "composed-stock", str(RATE)]], "hop3")
-        cpu_bare, _ = cpu_under_load([PY, str(HERE / "bare_ros.py"), "subscriber"])
-        cpu_ours, _ = cpu_under_load(node_args("profile_publisher", ["-p", "source:=range", "-p", "grid_dx:=0.005"]))
+        cpu_bare = cpu_under_load([PY, str(HERE / "bare_ros.py"), "subscriber"])
+        cpu_ours = cpu_under_load(node_args("profile_publisher", ["-p", "source:=range", "-p", "grid_dx:=0.005"]))
 
     def median(name: str, key: str) -> float:
         return float(np.median([r[key] for r in rounds[name]]))

@@ -104,7 +104,7 @@ class EfficiencyEstimator(RoughtracNode):
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``efficiency_estimator``."""
-    return spin_main(EfficiencyEstimator, args if args is not None else sys.argv)
+    return spin_main(EfficiencyEstimator, args)  # None: rclpy reads sys.argv
 
 
 if __name__ == "__main__":

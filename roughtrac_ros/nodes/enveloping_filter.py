@@ -64,7 +64,7 @@ class EnvelopingFilter(RoughtracNode):
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``enveloping_filter``."""
-    return spin_main(EnvelopingFilter, args if args is not None else sys.argv)
+    return spin_main(EnvelopingFilter, args)  # None: rclpy reads sys.argv
 
 
 if __name__ == "__main__":

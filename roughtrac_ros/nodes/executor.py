@@ -54,8 +54,10 @@ class _Plan:
         self.waitable_counts = {w: w.get_num_entities() for w, _ in self.entities["waitables"]}
 
 
-class LeanWait:
-    """Mixin for rclpy's SingleThreadedExecutor: the wait for ready callbacks without the per-wake gathering.
+class LeanExecutor(SingleThreadedExecutor):
+    """rclpy's SingleThreadedExecutor that waits once per event: its entity lists are kept until
+    rclpy reports a change, and its own callbacks do not wake it (in one thread the next wait set
+    is made after the callback anyway).
 
     Not for a thread pool: there, with rclpy 7.1 and Fast DDS, waiting on a node's QoS event
     handlers while its subscription's handler is still queued makes every wait return at once
@@ -189,11 +191,6 @@ class LeanWait:
     def _release(entered: list) -> None:
         for handle in reversed(entered):
             handle.__exit__(None, None, None)
-
-
-class LeanExecutor(LeanWait, SingleThreadedExecutor):
-    """rclpy's SingleThreadedExecutor with the lean wait, and no wake-up from its own callbacks:
-    in one thread the next wait set is made after the callback anyway."""
 
     def _make_handler(self, entity: Any, node: Any, take_from_wait_list: Callable) -> Task:
         entity._executor_event = True

@@ -109,7 +109,7 @@ class ProfilePublisher(RoughtracNode):
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``profile_publisher``."""
-    return spin_main(ProfilePublisher, args if args is not None else sys.argv)
+    return spin_main(ProfilePublisher, args)  # None: rclpy reads sys.argv
 
 
 if __name__ == "__main__":

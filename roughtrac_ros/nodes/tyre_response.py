@@ -61,7 +61,7 @@ class TyreResponse(RoughtracNode):
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``tyre_response``."""
-    return spin_main(TyreResponse, args if args is not None else sys.argv)
+    return spin_main(TyreResponse, args)  # None: rclpy reads sys.argv
 
 
 if __name__ == "__main__":
