@@ -4,12 +4,19 @@ CLI read them from here, so one YAML file configures all of them the same way.""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from .model.errors import RoughtracError
 from .model.iso8608 import CLASSES
+from .model.limits import LIMITS
+
+
+def _range(limit: str) -> tuple[float, float]:
+    """(low, high) of a model limit, for a parameter that feeds it."""
+    return LIMITS[limit].low, LIMITS[limit].high
 
 
 @dataclass(frozen=True)
@@ -23,19 +30,34 @@ class Spec:
     choices: tuple[str, ...] | None = None
 
     def coerce(self, name: str, value: Any) -> Any:
-        """``value`` as this parameter's type, or raise naming the parameter."""
+        """``value`` as this parameter's type (an integer is a valid double, as ROS users write
+        ``speed:=5``), or raise naming the parameter."""
         kind = type(self.default)
-        try:
-            if kind is bool:
-                if isinstance(value, str):
-                    if value.lower() not in ("true", "false"):
-                        raise ValueError(value)
-                    return value.lower() == "true"
-                return bool(value)
-            out = kind(value)
-        except (TypeError, ValueError):
-            raise RoughtracError(f"parameter {name} must be a {kind.__name__}, got {value!r}") from None
-        if self.low is not None and not self.low <= out <= self.high:
+        out: Any
+        if kind is bool:
+            if isinstance(value, bool):
+                out = value
+            elif isinstance(value, str) and value.lower() in ("true", "false"):
+                out = value.lower() == "true"
+            else:
+                raise RoughtracError(f"parameter {name} must be true or false, got {value!r}")
+        elif kind is float or kind is int:
+            if isinstance(value, bool):
+                raise RoughtracError(f"parameter {name} must be a number, got {value!r}")
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise RoughtracError(f"parameter {name} must be a {'double' if kind is float else 'integer'}, got {value!r}") from None
+            if not math.isfinite(number):
+                raise RoughtracError(f"parameter {name} must be finite, got {value!r}")
+            if kind is int and number != int(number):
+                raise RoughtracError(f"parameter {name} must be a whole number, got {value!r}")
+            out = int(number) if kind is int else number
+        else:
+            if not isinstance(value, str):
+                raise RoughtracError(f"parameter {name} must be a string, got {value!r}")
+            out = value
+        if self.low is not None and self.high is not None and not self.low <= out <= self.high:
             raise RoughtracError(f"parameter {name} = {out!r} is outside [{self.low:g}, {self.high:g}]")
         if self.choices is not None and out not in self.choices:
             raise RoughtracError(f"parameter {name} = {out!r} is not one of {', '.join(repr(c) for c in self.choices)}")
@@ -43,14 +65,14 @@ class Spec:
 
 
 TYRE = {
-    "inflation_pressure": Spec(137.9e3, "tyre inflation pressure [Pa] (fallback when tyre_pressure is absent or stale)", 1e3, 2e6),
-    "tyre_mass": Spec(200.0, "mass carried by the wheel [kg] (static load N = m g)", 0.1, 1e5),
-    "tyre_radius": Spec(0.374, "undeflected tyre radius r_o [m]", 0.05, 5.0),
-    "tyre_section_height": Spec(0.17, "tyre section height H [m]", 0.01, 2.0),
+    "inflation_pressure": Spec(137.9e3, "tyre inflation pressure [Pa] (fallback when tyre_pressure is absent or stale)", *_range("inflation pressure")),
+    "tyre_mass": Spec(200.0, "mass carried by the wheel [kg] (static load N = m g)", *_range("tyre mass")),
+    "tyre_radius": Spec(0.374, "undeflected tyre radius r_o [m]", *_range("tyre outer_radius")),
+    "tyre_section_height": Spec(0.17, "tyre section height H [m]", *_range("tyre section_height")),
     "tyre_stiffness": Spec(0.0, "vertical stiffness k_T [N/m]; 0 = eq. 6.2 law of the 7:00 R16 XCL", 0.0, 1e9),
     "tyre_damping_ratio": Spec(0.0, "damping ratio zeta [1]; 0 = eq. 6.4 law", 0.0, 10.0),
     "tyre_contact_coefficient": Spec(0.0, "contact-length coefficient q [m/N^0.5]; 0 = eq. 6.3 law", 0.0, 1.0),
-    "tyre_recovery_constant": Spec(7.0, "A in xi = 1 - exp(-A D/H): 7 radial, 15 bias [1]", 0.01, 100.0),
+    "tyre_recovery_constant": Spec(7.0, "A in xi = 1 - exp(-A D/H): 7 radial, 15 bias [1]", *_range("tyre recovery_constant")),
 }
 ENVELOPE = {
     "envelope": Spec("rect", "enveloping filter: rect (contact length), exp (eq. 3.6) or none", choices=("rect", "exp", "none")),
@@ -58,31 +80,31 @@ ENVELOPE = {
     "envelope_b": Spec(0.0, "exponential envelope b [1]; 0 = Table 7.3", 0.0, 20.0),
 }
 BAND = {
-    "band_low": Spec(0.1, "low edge of the prediction band [Hz] (eq. 5.8)", 1e-3, 1e3),
-    "band_high": Spec(20.0, "high edge of the prediction band [Hz] (eq. 5.8)", 1e-2, 1e4),
-    "band_bins": Spec(200, "quadrature points over the band [1]", 2, 100000),
+    "band_low": Spec(0.1, "low edge of the prediction band [Hz] (eq. 5.8)", *_range("band low edge")),
+    "band_high": Spec(20.0, "high edge of the prediction band [Hz] (eq. 5.8)", *_range("band high edge")),
+    "band_bins": Spec(200, "quadrature points over the band [1]", *(int(x) for x in _range("band bins"))),
 }
 COMMON = {
     "stale_timeout": Spec(0.5, "an input older than this falls back to its parameter [s]", 0.01, 3600.0),
     "diagnostics_period": Spec(1.0, "period of /diagnostics reports [s]", 0.05, 60.0),
 }
 OPERATING = {
-    "speed": Spec(5.0, "travel speed V [m/s] (fallback when odom is absent or stale)", 0.01, 100.0),
-    "slip": Spec(0.2, "wheel slip [1] (fallback when joint_states is absent or stale)", 0.0, 0.99),
-    "torque": Spec(0.0, "drive torque [N m] (fallback); 0 = the torque-slip model", 0.0, 1e6),
+    "speed": Spec(5.0, "travel speed V [m/s] (fallback when odom is absent or stale)", *_range("speed")),
+    "slip": Spec(0.2, "wheel slip [1] (fallback when joint_states is absent or stale)", *_range("slip")),
+    "torque": Spec(0.0, "drive torque [N m] (fallback); 0 = the torque-slip model", 0.0, LIMITS["torque"].high),
     "wheel_joint": Spec("wheel", "joint in joint_states whose velocity [rad/s] and effort [N m] drive the wheel"),
     "measured_window": Spec(5.0, "window of the measured efficiency from drawbar, joint_states and odom [s]", 0.1, 3600.0),
-    "advice_pressure_min": Spec(80e3, "lowest pressure the advice may recommend (central tyre inflation range) [Pa]", 1e3, 2e6),
-    "advice_pressure_max": Spec(310.3e3, "highest pressure the advice may recommend [Pa]", 1e3, 2e6),
+    "advice_pressure_min": Spec(80e3, "lowest pressure the advice may recommend (central tyre inflation range) [Pa]", *_range("inflation pressure")),
+    "advice_pressure_max": Spec(310.3e3, "highest pressure the advice may recommend [Pa]", *_range("inflation pressure")),
 }
 PROFILE = {
     "source": Spec("synthetic", "profile source: synthetic, file or range", choices=("synthetic", "file", "range")),
     "synthetic_mode": Spec("analytic", "synthetic road as its exact PSD (analytic) or as a generated profile measured window by window (profile)", choices=("analytic", "profile")),
     "road_class": Spec("", "ISO 8608 class A..H (geometric mean, n = 2), 'smooth', or '' to use road_go/road_n", choices=("",) + tuple(CLASSES) + ("smooth",)),
-    "road_go": Spec(4e-6, "roughness Go of S = Go Omega^-n [m^3] (used when road_class is '')", 1e-12, 1.0),
-    "road_n": Spec(2.0, "slope n of S = Go Omega^-n [1]", 0.5, 5.0),
+    "road_go": Spec(4e-6, "roughness Go of S = Go Omega^-n [m^3] (used when road_class is '')", *_range("roughness Go")),
+    "road_n": Spec(2.0, "slope n of S = Go Omega^-n [1]", *_range("slope n")),
     "sine_amplitude": Spec(0.0, "sine road amplitude h, half peak-to-peak [m]; > 0 selects a sine road", 0.0, 1.0),
-    "sine_wavelength": Spec(0.8, "sine road wavelength [m]", 0.01, 100.0),
+    "sine_wavelength": Spec(0.8, "sine road wavelength [m]", *_range("sine wavelength")),
     "seed": Spec(0, "random seed of a generated synthetic profile [1]", 0, 2**31 - 1),
     "profile_file": Spec("", "CSV (heights or x,height) or NPY profile for source 'file' [m]"),
     "profile_dx": Spec(0.0, "sample spacing of profile_file [m]; 0 = from its x column", 0.0, 10.0),
@@ -102,6 +124,18 @@ def defaults() -> dict[str, Any]:
     return {name: spec.default for name, spec in ALL.items()}
 
 
+# Parameters every rclpy node has; a params file may set them for the whole graph.
+ROS_PARAMETERS = frozenset({"use_sim_time", "start_type_description_service"})
+
+
+def suggestion(name: str) -> str:
+    """' (did you mean 'speed'?)' for a misspelt parameter name, else ''."""
+    import difflib
+
+    close = difflib.get_close_matches(name, list(ALL), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
 def parse_assignment(text: str) -> tuple[str, Any]:
     """``name:=value`` (as ``--ros-args -p``) or ``name=value``, typed by the parameter's spec."""
     sep = ":=" if ":=" in text else "="
@@ -109,27 +143,45 @@ def parse_assignment(text: str) -> tuple[str, Any]:
         raise RoughtracError(f"parameter assignment {text!r} is not name:=value")
     name, raw = (part.strip() for part in text.split(sep, 1))
     if name not in ALL:
-        raise RoughtracError(f"unknown parameter {name!r}")
+        raise RoughtracError(f"unknown parameter {name!r}{suggestion(name)}")
     raw = raw.strip("'\"")
-    return name, ALL[name].coerce(name, raw)
+    spec = ALL[name]
+    if isinstance(spec.default, str):
+        return name, spec.coerce(name, raw)
+    import yaml  # as rcl types a -p value: YAML scalars (5 is an integer, 5.0 a double, true a bool)
+
+    try:
+        value = yaml.safe_load(raw) if raw else raw
+    except yaml.YAMLError:
+        value = raw
+    return name, spec.coerce(name, value)
 
 
-def load_params_file(path: str | Path, node: str | None = None) -> dict[str, Any]:
-    """Parameters for ``node`` from a ROS 2 params YAML (``/**`` and the node's own section)."""
+def load_params_file(path: str | Path, node: str | None = None, warn: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Parameters for ``node`` from a ROS 2 params YAML (``/**`` and the node's own section);
+    a name no roughtrac node declares is reported to ``warn``, not silently dropped."""
     import yaml
 
     path = Path(path)
     if not path.is_file():
         raise RoughtracError(f"params file {path} does not exist")
     try:
-        raw = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise RoughtracError(f"params file {path} is not YAML: {exc}") from exc
+        raw = yaml.safe_load(path.read_text(encoding="utf-8-sig")) or {}
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise RoughtracError(f"params file {path} is not YAML: {str(exc).splitlines()[0]}") from exc
+    if not isinstance(raw, dict):
+        raise RoughtracError(f"params file {path}: expected node sections (e.g. '/**: ros__parameters: …'), got {type(raw).__name__}")
     values: dict[str, Any] = {}
     for section, body in raw.items():
         name = str(section).rsplit("/", 1)[-1]
-        if name in ("**", "*") or name == node:
-            for key, value in ((body or {}).get("ros__parameters") or {}).items():
-                if key in ALL:
-                    values[key] = ALL[key].coerce(key, value)
+        if name not in ("**", "*") and name != node:
+            continue
+        params = body.get("ros__parameters") if isinstance(body, dict) else None
+        if not isinstance(params, dict):
+            raise RoughtracError(f"params file {path}: section {section!r} has no 'ros__parameters' mapping")
+        for key, value in params.items():
+            if key in ALL:
+                values[key] = ALL[key].coerce(key, value)
+            elif key not in ROS_PARAMETERS and warn is not None:
+                warn(f"params file {path}: {key!r} is not a roughtrac parameter; ignored{suggestion(key)}")
     return values

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -10,13 +11,22 @@ from .model.iso8608 import CLASSES, N0, WAVINESS, class_limits
 from .model.sweep import AXIS, Curve
 
 
-def _pyplot():
+def _pyplot() -> Any:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt
+
+
+# Written into every figure, so that --overwrite can tell our earlier output from a user's file.
+METADATA = {"png": {"Software": "roughtrac"}, "pdf": {"Creator": "roughtrac"}, "svg": {"Creator": "roughtrac"}}
+
+
+def save(fig: Any, path: Path, fmt: str = "png") -> None:
+    """Save ``fig`` as ``fmt`` with roughtrac named in its metadata."""
+    fig.savefig(path, format=fmt, metadata=METADATA[fmt])
 
 
 def sweep_figure(kind: str, curves: list[Curve], path: Path, title: str) -> None:
@@ -40,11 +50,12 @@ def sweep_figure(kind: str, curves: list[Curve], path: Path, title: str) -> None
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
-    fig.savefig(path)
+    save(fig, path)
     plt.close(fig)
 
 
-def psd_figure(omega: np.ndarray, psd: np.ndarray, fit_line: tuple[np.ndarray, np.ndarray] | None, path: Path, title: str) -> None:
+def psd_figure(omega: np.ndarray, psd: np.ndarray, fit_line: tuple[np.ndarray, np.ndarray] | None, path: Path, title: str,
+               fmt: str = "png") -> None:
     """A spatial PSD on log-log axes over the ISO 8608 class bands."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 5.0), dpi=110)
@@ -69,5 +80,5 @@ def psd_figure(omega: np.ndarray, psd: np.ndarray, fit_line: tuple[np.ndarray, n
     ax.grid(True, which="both", alpha=0.2)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path)
+    save(fig, path, fmt)
     plt.close(fig)

@@ -175,7 +175,7 @@ def render(bag: str | Path, result: ReplayResult, values: dict[str, Any]) -> str
 
     body = "".join(f'<section><h2>{title}</h2><img data-plot="{key}" alt="{title}" src="{src}"></section>' for key, title, src in figures)
     return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>roughtrac report: {html.escape(Path(bag).name)}</title>
+<html lang="en"><head><meta charset="utf-8"><meta name="generator" content="roughtrac"><title>roughtrac report: {html.escape(Path(bag).name)}</title>
 <style>
 body {{ font-family: sans-serif; margin: 2em auto; max-width: 960px; color: #222; }}
 h1 {{ font-size: 1.4em; }} h2 {{ font-size: 1.1em; margin-top: 1.5em; }}
@@ -200,13 +200,14 @@ window.addEventListener("load", function () {{
 """
 
 
-def write_report(bag: str | Path, out: str | Path, values: dict[str, Any]) -> Path:
-    """Replay ``bag`` offline and write its report to ``out`` (atomically)."""
+REPORT_MARK = b'<meta name="generator" content="roughtrac">'
+
+
+def write_report(bag: str | Path, out: str | Path, values: dict[str, Any], overwrite: bool = False) -> Path:
+    """Replay ``bag`` offline and write its report to ``out`` (atomically, never over a file that
+    is not an earlier roughtrac report)."""
+    from .outputs import checked_target, file_starts_with, write_text
+
+    checked_target(out, "report", overwrite, file_starts_with(REPORT_MARK))  # refuse before the replay, not after
     result = replay_offline(bag, None, values, progress=False)
-    text = render(bag, result, values)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.partial")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(out)
-    return out
+    return write_text(out, render(bag, result, values), "report", overwrite, file_starts_with(REPORT_MARK))

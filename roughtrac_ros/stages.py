@@ -22,7 +22,8 @@ from .model.traction import OperatingPoint
 from .model.envelope import Envelope
 from .model.errors import RoughtracError
 from .model.iso8608 import check_class
-from .model.profile import load_profile, random_profile, sine_profile
+from .model.profile import random_profile, sine_profile
+from .model.profile_io import load_profile
 from .model.response import FrequencyBand
 from .model.road import PowerLawRoad, Road, SineRoad, SmoothRoad
 from .model.stream import ProfileStream

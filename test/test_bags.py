@@ -204,13 +204,12 @@ def test_bad_bags_one_line_and_exit_2(tmp_path, capsys, case):
 # ------------------------------------------------------------------------------- CDR fast path
 def test_fast_readers_agree_with_rosbags_on_the_samples():
     with BagReader(BAGS / "change_classD") as bag:
-        store = bag._reader
         checked = set()
         for con, _, raw in bag.raw():
             if con.msgtype not in cdr.READERS:
                 continue
             topic = con.topic.lstrip("/")
-            fast, full = cdr.READERS[con.msgtype](raw), cdr.flat(topic, store.deserialize(raw, con.msgtype))
+            fast, full = cdr.READERS[con.msgtype](raw), cdr.flat(topic, bag.deserialize(raw, con.msgtype))
             for slot in cdr.Reading.__slots__:
                 assert getattr(fast, slot, None) == getattr(full, slot, None), (topic, slot)
             checked.add(topic)

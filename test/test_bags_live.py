@@ -17,7 +17,7 @@ from sensor_msgs.msg import Range  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from roughtrac_ros import frames  # noqa: E402
-from roughtrac_ros.bag.io import BagReader  # noqa: E402
+from roughtrac_ros.bag.io import BagError, BagReader  # noqa: E402
 from roughtrac_ros.bag.replay import replay_offline  # noqa: E402
 from roughtrac_ros.bag.samples import Run, Segment, write_run  # noqa: E402
 from roughtrac_ros.nodes.common import FRAME_QOS  # noqa: E402
@@ -122,8 +122,10 @@ def test_record_writes_what_was_published_and_it_replays(tmp_path):
         ranges = [m.msg.range for m in bag.messages()]
     assert len(ranges) == sent
     assert np.allclose(ranges[:7], [0.5 + 0.001 * i for i in range(7)], atol=1e-7)
-    result = replay_offline(out, None, defaults())  # the recording replays
-    assert result.messages == sent
+    # The recording replays: all of it is read, and 300 readings at one place make no window,
+    # which is an error, not a silent empty success.
+    with pytest.raises(BagError, match=f"no profile window completed in {sent} messages"):
+        replay_offline(out, None, defaults())
 
 
 def test_record_names_a_topic_that_never_appears(tmp_path):

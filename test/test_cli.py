@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 from roughtrac_ros.cli import main
 from roughtrac_ros.model import Envelope, OperatingPoint, PowerLawRoad, RoughtracError, SineRoad, SmoothRoad, predict
 from roughtrac_ros.model import iso8608
-from roughtrac_ros.model.profile import load_profile, random_profile
+from roughtrac_ros.model.profile import random_profile
+from roughtrac_ros.model.profile_io import load_profile
 
 
 def run(capsys, *argv):
@@ -117,11 +118,11 @@ def test_classify_npy_with_x_column(capsys, tmp_path):
     "content,word",
     [
         ("", "no heights"),
-        ("0.1\n0.2\nabc\n0.3\n", "non-numeric"),
+        ("0.1\n0.2\nabc\n0.3\n", "line 3: 'abc' is not a number"),
         ("0.1,0.2\n0.3\n0.4,0.5\n", "columns"),
         ("0.1\n0.2\n", "at least 8"),
-        ("1,0.1\n2,0.2\n2.5,0.3\n" * 4, "uniformly"),
-        ("0.1\nnan\n" * 8, "non-finite"),
+        ("1,0.1\n2,0.2\n2.5,0.3\n" * 4, "line 4: x does not increase"),
+        ("0.1\nnan\n" * 8, "line 2: height nan (sample 1) is not finite"),
     ],
 )
 def test_classify_bad_profiles_one_line(capsys, tmp_path, content, word):
@@ -196,7 +197,7 @@ def test_simulate_cli(capsys):
 
 def test_simulate_rejects_non_random_roads(capsys):
     code, _, err = run(capsys, "simulate", "--smooth")
-    assert code == 2 and "random road" in err
+    assert code == 2 and "random or sine road" in err
 
 
 def test_console_module_runs_without_traceback():

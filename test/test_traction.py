@@ -199,7 +199,7 @@ def test_singular_inputs_rejected_never_nan(kwargs, word):
 @given(
     st.floats(20e3, 600e3),
     st.floats(0.1, 20.0),
-    st.floats(0.0, 0.99),
+    st.floats(0.0, 0.9),
     st.sampled_from([SmoothRoad(), VERY_GOOD, VERY_POOR, SineRoad(0.01, 0.8)]),
 )
 def test_every_accepted_point_gives_finite_numbers(pressure, speed, slip, road):

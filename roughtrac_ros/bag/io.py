@@ -1,15 +1,29 @@
-"""Opening bags with clear errors, and writing bags that appear only when complete."""
+"""Bags in and out: reading rosbag2 bags (MCAP or sqlite3) with every integrity check we can
+make, and writing bags that appear only when complete, with checksums.
+
+Reading trusts nothing a bag claims without checking it against the others:
+
+* metadata.yaml's files exist, each once; its topic types agree with the storage's own
+  (MCAP channel and schema records, the sqlite3 ``topics`` table);
+* every MCAP checksum present (chunk, data section, summary) holds;
+* the messages read per topic equal the counts in metadata.yaml and in the MCAP statistics;
+* no message is an exact duplicate of another (same topic, log time and bytes).
+
+A bag that fails any of these is an error naming the fault, never a replay of what was left.
+"""
 
 from __future__ import annotations
 
 import functools
-import os
-import shutil
+import heapq
+import sqlite3
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator, Sequence
 
 from ..model.errors import RoughtracError
+from ..outputs import OutputError, Staged, checked_target
 
 STORAGES = {"mcap": "MCAP", "sqlite3": "SQLITE3"}
 INPUT_TYPES = {
@@ -74,32 +88,211 @@ class Message:
     msg: Any
 
 
+@dataclass
+class Connection:
+    """A topic of a bag: its name as stored, message type and the message count the bag claims."""
+
+    id: int
+    topic: str
+    msgtype: str
+    msgcount: int
+
+
 def topic_key(name: str) -> str:
     """A topic as roughtrac names it: ros2 bag records '/range', our nodes subscribe 'range'."""
     return name.lstrip("/")
 
 
+def _why(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
+def _storage_hint(path: Path) -> str:
+    if path.is_dir():
+        return "rosbag2 directory" if (path / "metadata.yaml").exists() else "a directory without metadata.yaml"
+    return {".mcap": "MCAP file", ".db3": "sqlite3 file"}.get(path.suffix, f"unknown storage '{path.suffix or path.name}'")
+
+
+@dataclass
+class _Layout:
+    """What a bag claims: its storage files, per-topic types and counts, and its time span."""
+
+    storage: str
+    files: list[Path]
+    topics: dict[str, tuple[str, int | None]]  # stored topic name → (type, message count or None if unknown)
+    compression: str = ""  # '' or 'message' (zstd per message)
+    start_ns: int = 0
+    end_ns: int = 0
+    claimed: int | None = None  # total message count of metadata.yaml
+
+
+def _metadata_layout(bag: Path) -> _Layout:
+    import yaml
+
+    meta_path = bag / "metadata.yaml"
+    try:
+        meta = yaml.safe_load(meta_path.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+        storage = str(meta["storage_identifier"])
+        names = [str(n) for n in meta["relative_file_paths"]]
+        topics = {str(t["topic_metadata"]["name"]): (str(t["topic_metadata"]["type"]), int(t["message_count"]))
+                  for t in meta["topics_with_message_count"] or []}
+        start = int(meta["starting_time"]["nanoseconds_since_epoch"])
+        duration = int(meta["duration"]["nanoseconds"])
+        claimed = int(meta["message_count"])
+        mode = str(meta.get("compression_mode") or "").lower()
+    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
+        raise BagError(f"bag {bag}: metadata.yaml is unreadable or incomplete: {_why(exc)}") from exc
+    if storage not in STORAGES:
+        raise BagError(f"bag {bag}: unknown storage {storage!r} in metadata.yaml (expected mcap or sqlite3)")
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise BagError(f"bag {bag}: metadata.yaml lists {', '.join(dupes)} more than once: every message would be read twice")
+    if mode not in ("", "none", "message"):
+        raise BagError(f"bag {bag}: compression mode {mode!r} is not supported here; decompress the bag first")
+    files = []
+    for name in names:
+        if Path(name).name != name:
+            raise BagError(f"bag {bag}: metadata.yaml names {name!r}, which is not a file of the bag folder")
+        if not (bag / name).is_file():
+            raise BagError(f"bag {bag}: its storage file {name} is missing")
+        files.append(bag / name)
+    if not files:
+        raise BagError(f"bag {bag} is empty (metadata.yaml lists no storage file)")
+    return _Layout(storage, files, topics, "message" if mode == "message" else "", start, start + duration, claimed)
+
+
+class _Storage:
+    """One storage file: its own topic table and its messages in log-time order."""
+
+    counts: dict[str, int] | None = None  # per-topic counts the storage itself records
+
+    def topic_types(self) -> dict[str, str]:
+        raise NotImplementedError
+
+    def messages(self, topics: set[str]) -> Iterator[tuple[int, str, bytes | memoryview]]:
+        """(log time [ns], stored topic, data) of ``topics``."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        pass
+
+
+class _Sqlite(_Storage):
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        try:
+            self.db = sqlite3.connect(f"file:{path}?mode=ro&immutable=1", uri=True)
+            self._topics = {int(i): (str(n), str(t)) for i, n, t in self.db.execute("SELECT id, name, type FROM topics")}
+            self.counts = {self._topics[int(i)][0]: int(c) for i, c in
+                           self.db.execute("SELECT topic_id, count(*) FROM messages GROUP BY topic_id") if int(i) in self._topics}
+        except sqlite3.Error as exc:
+            raise BagError(f"sqlite3 file {path} cannot be read (truncated or corrupt?): {_why(exc)}") from exc
+
+    def topic_types(self) -> dict[str, str]:
+        return dict(self._topics.values())
+
+    def messages(self, topics: set[str]) -> Iterator[tuple[int, str, bytes | memoryview]]:
+        ids = [i for i, (name, _) in self._topics.items() if name in topics]
+        if not ids:
+            return
+        query = f"SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({','.join('?' * len(ids))}) ORDER BY timestamp, id"
+        try:
+            for topic_id, stamp, data in self.db.execute(query, ids):
+                yield int(stamp), self._topics[topic_id][0], data
+        except sqlite3.Error as exc:
+            raise BagError(f"sqlite3 file {self.path} is corrupt: {_why(exc)}") from exc
+
+    def close(self) -> None:
+        self.db.close()
+
+
+class _Mcap(_Storage):
+    def __init__(self, path: Path) -> None:
+        from .mcap import McapError, McapFile
+
+        self.path = path
+        try:
+            self.file = McapFile(path)
+        except (McapError, OSError) as exc:
+            raise BagError(f"MCAP file {path} cannot be read (truncated or corrupt?): {exc}") from exc
+        stats = self.file.channel_counts
+        if stats is not None:
+            self.counts = {}
+            for cid, n in stats.items():
+                channel = self.file.channels.get(cid)
+                if channel is not None:
+                    self.counts[channel.topic] = self.counts.get(channel.topic, 0) + n
+
+    def topic_types(self) -> dict[str, str]:
+        return self.file.topic_types()
+
+    def messages(self, topics: set[str]) -> Iterator[tuple[int, str, bytes | memoryview]]:
+        from .mcap import McapError
+
+        try:
+            self.file.verify_data_crc()
+            # Chunks come in order of their first message, so a message held back is final once a
+            # chunk starting after it begins: memory holds about one chunk, and overlapping chunks
+            # (which no writer we know makes) still come out in time order.
+            pending: list[tuple[int, int, str, bytes | memoryview]] = []
+            seq = 0
+            for chunk in self.file.chunks():
+                while pending and pending[0][0] < chunk.start_time:
+                    t, _, topic, data = heapq.heappop(pending)
+                    yield t, topic, data
+                batch = sorted(((t, c, d) for c, t, d in self.file.messages(chunk) if self._topic(c) in topics),
+                               key=lambda m: m[0])  # stable: equal stamps keep their record order
+                for t, c, d in batch:
+                    heapq.heappush(pending, (t, seq, self._topic(c), d))
+                    seq += 1
+            while pending:
+                t, _, topic, data = heapq.heappop(pending)
+                yield t, topic, data
+        except McapError as exc:
+            raise BagError(f"MCAP file {self.path} is truncated or corrupt: {exc}") from exc
+
+    def _topic(self, channel_id: int) -> str:
+        channel = self.file.channels.get(channel_id)
+        if channel is None:
+            raise BagError(f"MCAP file {self.path}: a message names channel {channel_id}, which the file never defines")
+        return channel.topic
+
+    def close(self) -> None:
+        self.file.close()
+
+
 class BagReader:
     """Opens a rosbag2 bag (directory, or a single .mcap / .db3 file) and reads the topics asked for
-    (``expected``: topic → type, or None for any type; topics match with or without a leading '/')."""
+    (``expected``: topic → type, or None for any type; topics match with or without a leading '/';
+    an empty mapping reads every topic; by default the graph's five inputs)."""
 
     def __init__(self, path: str | Path, expected: dict[str, str | None] | None = None) -> None:
         self.path = Path(path)
         self.expected = expected if expected is not None else INPUT_TYPES
         if not self.path.exists():
             raise BagError(f"bag {self.path} does not exist")
-        self._store = typestore()
-        from rosbags.highlevel import AnyReader
-
+        hint = _storage_hint(self.path)
+        if self.path.is_dir():
+            if not (self.path / "metadata.yaml").exists():
+                raise BagError(f"bag {self.path} cannot be read ({hint})")
+            self.layout = _metadata_layout(self.path)
+        elif self.path.suffix in (".mcap", ".db3"):
+            self.layout = _Layout("mcap" if self.path.suffix == ".mcap" else "sqlite3", [self.path], {})
+        else:
+            raise BagError(f"bag {self.path} cannot be read ({hint})")
+        self._storages: list[_Storage] = []
         try:
-            self._reader = AnyReader([self.path], default_typestore=self._store)
-            self._reader.open()
-        except Exception as exc:  # rosbags raises several types for unreadable files
-            hint = _storage_hint(self.path)
-            damaged = "; truncated or corrupt?" if hint in ("rosbag2 directory", "MCAP file", "sqlite3 file") else ""
-            raise BagError(f"bag {self.path} cannot be read ({hint}{damaged}): {_why(exc)}") from exc
-        self.connections = {topic_key(c.topic): c for c in self._reader.connections}
-        if not self.connections or self._reader.message_count == 0:
+            for f in self.layout.files:
+                self._storages.append(_Mcap(f) if self.layout.storage == "mcap" else _Sqlite(f))
+            self._reconcile()
+        except BaseException:
+            self.close()
+            raise
+        self.connections = {topic_key(c.topic): c for c in self._connections}
+        if not self.expected:
+            self.expected = {t: None for t in self.connections}
+        if not self.connections or sum(c.msgcount for c in self._connections) == 0:
             self.close()
             raise BagError(f"bag {self.path} is empty")
         for topic, msgtype in self.expected.items():
@@ -108,20 +301,43 @@ class BagReader:
                 self.close()
                 raise BagError(f"bag {self.path}: topic {topic} has type {con.msgtype}, expected {msgtype}")
 
-    @property
-    def start_ns(self) -> int:
-        """Log time of the first message [ns]."""
-        return self._reader.start_time
+    def _reconcile(self) -> None:
+        """Build the connections, checking metadata.yaml against each storage's own records."""
+        stored_types: dict[str, str] = {}
+        stored_counts: dict[str, int] | None = {}
+        for storage in self._storages:
+            for topic, msgtype in storage.topic_types().items():
+                if stored_types.setdefault(topic, msgtype) != msgtype:
+                    raise BagError(f"bag {self.path}: topic {topic} has type {stored_types[topic]} in one file and {msgtype} in another")
+            if storage.counts is None or stored_counts is None:
+                stored_counts = None
+            else:
+                for topic, n in storage.counts.items():
+                    stored_counts[topic] = stored_counts.get(topic, 0) + n
+        claimed = self.layout.topics
+        for topic, (msgtype, _) in claimed.items():
+            got = stored_types.get(topic)
+            if got is not None and got != msgtype:
+                raise BagError(f"bag {self.path}: metadata.yaml says topic {topic} is {msgtype}, its storage says {got}")
+        self.start_ns, end_ns = self.layout.start_ns, self.layout.end_ns
+        self._connections = []
+        for i, topic in enumerate(sorted(set(claimed) | set(stored_types))):
+            msgtype = claimed[topic][0] if topic in claimed else stored_types[topic]
+            count = claimed[topic][1] if topic in claimed else (stored_counts or {}).get(topic)
+            self._connections.append(Connection(i, topic, msgtype, -1 if count is None else int(count)))
+        self._stored_counts = stored_counts
+        self._end_ns = end_ns
 
+    # ---------------------------------------------------------------- what the bag claims
     @property
     def duration_s(self) -> float:
-        """Span of log times [s]."""
-        return max(self._reader.end_time - self._reader.start_time, 0) / 1e9
+        """Span of log times [s] (as the bag claims it; from the messages for a single file)."""
+        return max(self._end_ns - self.start_ns, 0) / 1e9
 
     @property
     def message_count(self) -> int:
         """Messages on the topics this reader reads."""
-        return sum(c.msgcount for t, c in self.connections.items() if t in self.expected)
+        return sum(max(c.msgcount, 0) for t, c in self.connections.items() if t in self.expected)
 
     def require(self, topics: Sequence[str]) -> None:
         """Raise naming every topic of ``topics`` the bag lacks."""
@@ -130,13 +346,43 @@ class BagReader:
             have = ", ".join(sorted(self.connections)) or "none"
             raise BagError(f"bag {self.path} has no {', '.join(missing)} topic (it has: {have})")
 
-    def raw(self) -> Iterator[tuple[Any, int, bytes]]:
-        """(connection, log time [ns], CDR bytes) of the expected topics, in log-time order."""
-        cons = [c for t, c in self.connections.items() if t in self.expected]
-        try:
-            yield from self._reader.messages(connections=cons)
-        except Exception as exc:
-            raise BagError(f"bag {self.path} is truncated or corrupt: {_why(exc)}") from exc
+    # ---------------------------------------------------------------- messages
+    def raw(self) -> Iterator[tuple[Connection, int, bytes | memoryview]]:
+        """(connection, log time [ns], CDR bytes) of the expected topics, in log-time order; at the
+        end the counts read are checked against what the bag claims."""
+        wanted = {c.topic: c for k, c in self.connections.items() if k in self.expected}
+        streams = [s.messages(set(wanted)) for s in self._storages]
+        merged: Iterator[tuple[int, str, bytes | memoryview]] = streams[0] if len(streams) == 1 else heapq.merge(*streams, key=lambda m: m[0])
+        read = {t: 0 for t in wanted}
+        first = last = None
+        same_time: set[tuple[str, int]] = set()  # (topic, checksum) of the messages at the current log time
+        decompress = _zstd_decompress if self.layout.compression == "message" else None
+        for time_ns, topic, data in merged:
+            if time_ns != last:
+                same_time.clear()
+                last = time_ns
+                first = time_ns if first is None else first
+            key = (topic, zlib.crc32(data))
+            if key in same_time:
+                raise BagError(f"bag {self.path}: a {topic_key(topic)} message at {time_ns} ns appears twice "
+                               "(same topic, time and bytes): the bag is damaged")
+            same_time.add(key)
+            read[topic] += 1
+            yield wanted[topic], time_ns, (decompress(data) if decompress else data)
+        for topic, con in wanted.items():
+            expected_counts = [n for n in (con.msgcount if con.msgcount >= 0 else None,
+                                           None if self._stored_counts is None else self._stored_counts.get(topic, 0)) if n is not None]
+            for n in expected_counts:
+                if read[topic] != n:
+                    raise BagError(f"bag {self.path}: read {read[topic]} {topic_key(topic)} messages where the bag records {n}: "
+                                   "messages are missing or the bag is damaged")
+        if first is not None and not self.layout.topics:
+            self._end_ns = max(self._end_ns, last or 0)
+            self.start_ns = min(self.start_ns or first, first)
+
+    def deserialize(self, data: bytes | memoryview, msgtype: str) -> Any:
+        """A full rosbags message from CDR bytes."""
+        return typestore().deserialize_cdr(bytes(data), msgtype)
 
     def messages(self, fast: bool = True) -> Iterator[Message]:
         """Deserialised messages of the expected topics, in log-time order (``fast``: only the fields
@@ -148,26 +394,24 @@ class BagReader:
         """(topic, type, log time [ns], message) tuples: messages() without the wrapper, for hot loops."""
         from .cdr import READERS, fast_reader
 
-        readers: dict[tuple[int, str], Any] = {}  # per connection: (topic, fast reader or None)
+        readers: dict[int, Any] = {}
         for con, time_ns, raw in self.raw():
-            key = (con.id, con.topic)
-            entry = readers.get(key)
-            if entry is None:
-                reader = fast_reader(con.msgtype, raw) if fast and con.msgtype in READERS else None
-                entry = readers[key] = (topic_key(con.topic), reader)
-            topic, reader = entry
+            reader = readers.get(con.id, False)
+            if reader is False:
+                reader = readers[con.id] = fast_reader(con.msgtype, raw) if fast and con.msgtype in READERS else None
             try:
-                msg = reader(raw) if reader is not None else self._reader.deserialize(raw, con.msgtype)
+                msg = reader(raw) if reader is not None else self.deserialize(raw, con.msgtype)
             except Exception as exc:
-                raise BagError(f"bag {self.path}: a {topic} message at {time_ns} ns does not decode: {_why(exc)}") from exc
-            yield topic, con.msgtype, time_ns, msg
+                raise BagError(f"bag {self.path}: a {topic_key(con.topic)} message at {time_ns} ns does not decode: {_why(exc)}") from exc
+            yield topic_key(con.topic), con.msgtype, time_ns, msg
 
     def close(self) -> None:
         """Release the files."""
-        try:
-            self._reader.close()
-        except Exception:  # noqa: BLE001 - closing a half-opened reader must not mask the real error
-            pass
+        for storage in getattr(self, "_storages", []):
+            try:
+                storage.close()
+            except Exception:  # noqa: BLE001 - closing a half-opened reader must not mask the real error
+                pass
 
     def __enter__(self) -> "BagReader":
         return self
@@ -176,39 +420,63 @@ class BagReader:
         self.close()
 
 
-def _why(exc: Exception) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+def _zstd_decompress(data: bytes | memoryview) -> bytes:
+    try:
+        from compression import zstd  # type: ignore[import-not-found]  # Python 3.14
+    except ImportError:
+        from backports import zstd  # type: ignore[no-redef]
+    return bytes(zstd.decompress(bytes(data)))
 
 
-def _storage_hint(path: Path) -> str:
-    if path.is_dir():
-        return "rosbag2 directory" if (path / "metadata.yaml").exists() else "a directory without metadata.yaml"
-    return {".mcap": "MCAP file", ".db3": "sqlite3 file"}.get(path.suffix, f"unknown storage '{path.suffix or path.name}'")
+# ------------------------------------------------------------------------------------ writing
+def is_bag(path: Path) -> bool:
+    """An earlier output bag: a rosbag2 folder of metadata.yaml and the files it lists, or one
+    MCAP file; nothing else (so --overwrite never deletes a folder that is not a bag)."""
+    if path.is_file():
+        if path.suffix != ".mcap":
+            return False
+        with path.open("rb") as handle:
+            return handle.read(8) == b"\x89MCAP0\r\n"
+    if not path.is_dir() or not (path / "metadata.yaml").is_file():
+        return False
+    try:
+        layout = _metadata_layout(path)
+    except BagError:
+        return False
+    allowed = {f.name for f in layout.files} | {"metadata.yaml"}
+    return all(p.name in allowed and p.is_file() and not p.is_symlink() for p in path.iterdir())
 
 
 class BagWriter:
-    """A rosbag2 writer that builds the bag under a hidden temporary name and renames it when closed
-    cleanly, so a crash never leaves a half bag that looks whole."""
+    """A rosbag2 writer that builds the bag under a fresh hidden name and moves it into place when
+    closed cleanly (see roughtrac_ros.outputs): a crash never leaves a half bag that looks whole,
+    and nothing that is not an earlier bag is ever replaced. MCAP bags get their CRCs; a name
+    ending in '.mcap' gives one MCAP file instead of a folder."""
 
-    def __init__(self, path: str | Path, storage: str = "mcap", overwrite: bool = False) -> None:
+    def __init__(self, path: str | Path, storage: str = "mcap", overwrite: bool = False, compress: bool = False) -> None:
         from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
         if storage not in STORAGES:
             raise BagError(f"unknown storage {storage!r}: expected one of {', '.join(STORAGES)}")
-        self.path = Path(path)
-        if self.path.exists() and not overwrite:
-            raise BagError(f"output {self.path} exists; remove it or pass --overwrite")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        # The bag is built under its own name inside a hidden directory, so every name written
-        # into it is final, and moved into place only when complete.
-        self.staging = self.path.parent / f".{self.path.name}.partial"
-        shutil.rmtree(self.staging, ignore_errors=True)
-        self.staging.mkdir()
-        self.tmp = self.staging / self.path.name
+        self.path = checked_target(path, "bag", overwrite, is_bag)
+        self.single_file = self.path.suffix == ".mcap"
+        if self.single_file and storage != "mcap":
+            raise OutputError(f"output {self.path} ends in .mcap but the storage is {storage}")
+        self.storage = storage
+        self.staged = Staged(self.path, "bag", overwrite, is_bag, folder=True)
+        # Inside the staging folder the bag has its final name, so every name written into it is final.
+        name = self.path.stem if self.single_file else self.path.name
+        self.tmp = self.staged.path / name
         self.store = typestore()
-        self._writer = Writer(self.tmp, version=9, storage_plugin=getattr(StoragePlugin, STORAGES[storage]))
-        self._writer.open()
+        try:
+            self._writer = Writer(self.tmp, version=9, storage_plugin=getattr(StoragePlugin, STORAGES[storage]))
+            if compress and storage == "mcap":
+                self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+            self._writer.open()
+        except BaseException:
+            self.staged.discard()
+            raise
         self._connections: dict[str, Any] = {}
         self.count = 0
 
@@ -221,7 +489,7 @@ class BagWriter:
             con = self._connections[topic] = self._writer.add_connection(topic, msgtype, typestore=self.store)
         return con
 
-    def write_raw(self, topic: str, msgtype: str, time_ns: int, data: bytes) -> None:
+    def write_raw(self, topic: str, msgtype: str, time_ns: int, data: bytes | memoryview) -> None:
         """Write CDR bytes."""
         self._writer.write(self.connection(topic, msgtype), int(time_ns), data)
         self.count += 1
@@ -231,13 +499,18 @@ class BagWriter:
         self.write_raw(topic, msgtype, time_ns, self.store.serialize_cdr(msg, msgtype))
 
     def close(self) -> Path:
-        """Finish the bag and give it its name."""
-        self._writer.close()
-        if self.path.exists():
-            shutil.rmtree(self.path) if self.path.is_dir() else self.path.unlink()
-        os.replace(self.tmp, self.path)
-        self.staging.rmdir()
-        return self.path
+        """Finish the bag (CRCs included) and give it its name."""
+        from .mcap import seal
+
+        try:
+            self._writer.close()
+            if self.storage == "mcap":
+                for f in self.tmp.glob("*.mcap"):
+                    seal(f)
+            built = next(self.tmp.glob("*.mcap")) if self.single_file else self.tmp
+            return self.staged.commit(built)
+        finally:
+            self.staged.discard()
 
     def abort(self) -> None:
         """Drop the partial bag."""
@@ -245,7 +518,7 @@ class BagWriter:
             self._writer.close()
         except Exception:  # noqa: BLE001 - we are discarding it anyway
             pass
-        shutil.rmtree(self.staging, ignore_errors=True)
+        self.staged.discard()
 
     def __enter__(self) -> "BagWriter":
         return self

@@ -135,3 +135,14 @@ def record(topics: list[str], out: str | Path, storage: str = "mcap", duration: 
         path = writer.close()  # everything taken is in the bag before it gets its name
         print(f"recorded {writer.count} messages to {path}: " + ", ".join(f"{t} {n}" for t, n in counts.items()))
     return 0
+
+
+def cmd_replay_live(args: Any) -> int:
+    """``roughtrac replay BAG --live``."""
+    return replay_live(args.bag, rate=args.rate, loop=args.loop, wait=args.wait, ros_args=args.ros_args)
+
+
+def cmd_record(args: Any) -> int:
+    """``roughtrac record TOPIC… -o OUT``."""
+    return record(args.topics, args.out, storage=args.storage, duration=args.duration, wait=args.wait,
+                  overwrite=args.overwrite, ros_args=args.ros_args)

@@ -24,7 +24,7 @@ from ..model.errors import RoughtracError
 from ..pipeline import iso_letter
 from ..stages import EfficiencyStage, EnvelopeStage, ProfileConfig, ProfileStage, ResponseStage, TyreConfig
 from .cdr import flat
-from .io import INPUT_TYPES, BagReader, BagWriter, build
+from .io import INPUT_TYPES, BagError, BagReader, BagWriter, build
 
 OUTPUT_TOPICS = {
     "roughness/profile_psd": "std_msgs/msg/Float64MultiArray",
@@ -203,6 +203,10 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
                 if i % 2000 == 0:
                     bar.update(i)
             result.messages = i + 1
+            if not result.estimates:
+                raise BagError(f"{bag}: no profile window completed in {result.messages} messages: its range readings do not "
+                               f"cover one window_length ({values['window_length']:g} m) of travel, or were all rejected "
+                               f"({chain.profile.dropped_readings} out of range, {dict(chain.rejected) or 'none'} dropped)")
         except BaseException:
             if writer is not None:
                 writer.abort()

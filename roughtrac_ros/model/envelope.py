@@ -5,9 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize
-
-from .errors import RoughtracError, positive
+from .errors import RoughtracError
+from .limits import check
 from .psd import band_mask, spatial_psd
 
 KINDS = ("rect", "exp", "none")
@@ -27,9 +26,9 @@ class Envelope:
         if self.kind not in KINDS:
             raise RoughtracError(f"unknown envelope {self.kind!r}: expected one of {', '.join(KINDS)}")
         if self.a is not None:
-            positive("envelope constant a", self.a, "c/m")
+            check("envelope constant a", self.a)
         if self.b is not None:
-            positive("envelope constant b", self.b)
+            check("envelope constant b", self.b)
 
     def gain(self, omega: np.ndarray, half_contact: np.ndarray, pressure: np.ndarray) -> np.ndarray:
         """|H_E(Ω)| at spatial frequency [c/m] for half contact length d [m] and pressure [Pa]."""
@@ -104,6 +103,8 @@ def fit_exponential(omega: np.ndarray, gain: np.ndarray, band: tuple[float, floa
     def residual(params: np.ndarray) -> np.ndarray:
         a, b = np.exp(params)
         return np.log(exponential_gain(x, a, b)) - np.log(g)
+
+    from scipy import optimize  # only here: importing it costs every command a few tenths of a second
 
     result = optimize.least_squares(residual, np.log([a0, b0]))
     a, b = np.exp(result.x)

@@ -8,9 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
-
 from .errors import RoughtracError, finite_array
+from .spectrum import detrend, periodogram_rows, welch
 from .traction import efficiencies
 
 
@@ -59,7 +58,7 @@ def band_std(times: np.ndarray, values: np.ndarray, band: tuple[float, float]) -
     """√∫ S df [signal units] over ``band`` [Hz] of one Hann periodogram of the whole window."""
     rate = (times.size - 1) / (times[-1] - times[0])
     grid = times[0] + np.arange(int((times[-1] - times[0]) * rate) + 1) / rate
-    f, s = signal.periodogram(np.interp(grid, times, values), fs=rate, window="hann", detrend="constant", scaling="density")
+    f, s = periodogram_rows(detrend(np.interp(grid, times, values)[None, :], "constant"), rate)
     keep = (f >= band[0]) & (f <= band[1])
     return float(np.sqrt(np.sum(s[keep]) * (f[1] - f[0])))
 
@@ -74,4 +73,5 @@ def dbp_psd(times: np.ndarray, dbp: np.ndarray, rate: float | None = None) -> tu
         rate = (times.size - 1) / (times[-1] - times[0])
     grid = times[0] + np.arange(int((times[-1] - times[0]) * rate) + 1) / rate
     uniform = np.interp(grid, times, dbp)
-    return signal.welch(uniform - uniform.mean(), fs=rate, window="hann", nperseg=min(uniform.size, 256), scaling="density")
+    size = min(uniform.size, 256)
+    return welch(uniform - uniform.mean(), rate, size, size // 2)

@@ -1,19 +1,16 @@
-"""Road height profiles on a uniform distance grid: generation, loading, RMS (thesis ch. 2, app. A)."""
+"""Road height profiles on a uniform distance grid: generation, checks, RMS (thesis ch. 2, app. A)."""
 
 from __future__ import annotations
 
-import csv
-from pathlib import Path
-
 import numpy as np
-from scipy import signal
 
 from .errors import RoughtracError, positive
+from .spectrum import linear_detrend
 
 
 def detrended(heights: np.ndarray) -> np.ndarray:
     """Heights [m] with their least-squares line removed (app. B.3)."""
-    return signal.detrend(np.asarray(heights, dtype=float), type="linear")
+    return linear_detrend(np.asarray(heights, dtype=float))
 
 
 def profile_rms(heights: np.ndarray, detrend: bool = True) -> float:
@@ -85,67 +82,3 @@ def sine_profile(length: float, dx: float, amplitude: float, wavelength: float, 
     positive("sine wavelength", wavelength, "m")
     x = np.arange(int(round(length / dx))) * dx
     return amplitude * np.sin(2.0 * np.pi * x / wavelength + phase)
-
-
-def load_profile(path: str | Path, dx: float | None = None) -> tuple[np.ndarray, float]:
-    """Read heights [m] from a CSV (one column, or x,y columns) or NPY file; return (heights, dx [m])."""
-    path = Path(path)
-    if not path.is_file():
-        raise RoughtracError(f"profile file {path} does not exist")
-    if path.suffix.lower() == ".npy":
-        try:
-            data = np.load(path, allow_pickle=False)
-        except (ValueError, OSError) as exc:
-            raise RoughtracError(f"profile file {path} is not a readable NPY array: {exc}") from exc
-        if data.dtype.kind not in "fiu":
-            raise RoughtracError(f"profile file {path} holds {data.dtype} values, not numbers")
-    else:
-        data = _read_csv(path)
-    data = np.asarray(data, dtype=float)
-    if data.ndim == 2 and data.shape[1] == 1:
-        data = data[:, 0]
-    if data.ndim == 2 and data.shape[1] == 2:
-        x, heights = data[:, 0], data[:, 1]
-        step = np.diff(x)
-        if step.size == 0 or np.any(step <= 0) or np.ptp(step) > 1e-6 * abs(step.mean()):
-            raise RoughtracError(f"profile file {path}: the x column must be uniformly increasing")
-        if dx is not None and abs(dx - step.mean()) > 1e-6 * dx:
-            raise RoughtracError(f"profile file {path}: --dx {dx:g} m disagrees with the x column ({step.mean():g} m)")
-        dx = float(step.mean())
-    elif data.ndim == 1:
-        heights = data
-    else:
-        raise RoughtracError(f"profile file {path} must have one column (heights) or two (x, height), got {data.shape}")
-    if dx is None:
-        raise RoughtracError(f"profile file {path} has no x column: give the sample spacing with --dx")
-    positive("sample spacing dx", dx, "m")
-    return check_heights(heights, f"profile file {path}"), float(dx)
-
-
-def _read_csv(path: Path) -> list[list[float]]:
-    rows: list[list[float]] = []
-    width = None
-    try:
-        with path.open(newline="") as handle:
-            for number, row in enumerate(csv.reader(handle), start=1):
-                cells = [c.strip() for c in row if c.strip() != ""]
-                if not cells or cells[0].startswith("#"):
-                    continue
-                try:
-                    values = [float(c) for c in cells]
-                except ValueError:
-                    if not rows and number == 1:
-                        continue  # a header line
-                    raise RoughtracError(f"profile file {path} line {number}: non-numeric value in {row!r}") from None
-                if width is None:
-                    width = len(values)
-                elif len(values) != width:
-                    raise RoughtracError(
-                        f"profile file {path} line {number}: {len(values)} columns where earlier lines have {width}"
-                    )
-                rows.append(values)
-    except UnicodeDecodeError as exc:
-        raise RoughtracError(f"profile file {path} is not text: {exc}") from exc
-    if not rows:
-        raise RoughtracError(f"profile file {path} holds no heights")
-    return rows

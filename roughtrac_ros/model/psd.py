@@ -9,10 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
-
 from .errors import RoughtracError, positive
 from .profile import check_heights
+from .spectrum import welch
 
 
 @dataclass(frozen=True)
@@ -49,16 +48,7 @@ def spatial_psd(
         segment = min(h.size, max(64, h.size // 8))
     if not 8 <= segment <= h.size:
         raise RoughtracError(f"segment length must be 8..{h.size} samples, got {segment}")
-    omega, psd = signal.welch(
-        h,
-        fs=1.0 / dx,
-        window="hann",
-        nperseg=segment,
-        noverlap=int(overlap * segment),
-        detrend=detrend if detrend else False,
-        scaling="density",
-        return_onesided=True,
-    )
+    omega, psd = welch(h, 1.0 / dx, segment, int(overlap * segment), "hann", detrend if detrend else False)
     return omega, psd
 
 

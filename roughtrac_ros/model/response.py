@@ -8,6 +8,7 @@ import numpy as np
 
 from .envelope import Envelope
 from .errors import RoughtracError, positive
+from .limits import check
 from .road import RandomRoad, SineRoad
 from .tyre import TyreState
 
@@ -21,11 +22,13 @@ class FrequencyBand:
     bins: int = 200  # the program G.3 sums 200 steps of 0.1 Hz
 
     def __post_init__(self) -> None:
-        positive("band low edge", self.low, "Hz")
+        check("band low edge", self.low)
+        check("band high edge", self.high)
         if not self.high > self.low:
             raise RoughtracError(f"band high edge must exceed the low edge, got {self.low:g}..{self.high:g} Hz")
-        if int(self.bins) < 2:
-            raise RoughtracError(f"band needs at least 2 bins, got {self.bins}")
+        check("band bins", self.bins)
+        if int(self.bins) != self.bins:
+            raise RoughtracError(f"band bins must be a whole number, got {self.bins}")
 
     def grid(self) -> np.ndarray:
         """Bin centres f [Hz]."""

@@ -6,7 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import RoughtracError, finite_array, positive
+from .errors import RoughtracError, finite_array
+from .limits import check
 from .iso8608 import check_class, go_of_class
 from .psd import PowerLawFit
 
@@ -26,8 +27,8 @@ class SineRoad:
     wavelength: float
 
     def __post_init__(self) -> None:
-        positive("sine amplitude", self.amplitude, "m")
-        positive("sine wavelength", self.wavelength, "m")
+        check("sine amplitude", self.amplitude)
+        check("sine wavelength", self.wavelength)
 
     @property
     def label(self) -> str:
@@ -44,8 +45,8 @@ class PowerLawRoad:
     label: str = ""
 
     def __post_init__(self) -> None:
-        positive("roughness Go", self.go, "m³")
-        positive("slope n", self.n)
+        check("roughness Go", self.go)
+        check("slope n", self.n)
 
     @classmethod
     def from_class(cls, letter: str) -> "PowerLawRoad":

@@ -76,6 +76,13 @@ def moving_average(y1: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]
     return y2, slope
 
 
+def simulation_samples(op: OperatingPoint, tyre: Tyre, duration: float) -> float:
+    """Samples [1] a simulation of ``duration`` [s] at ``op`` holds (32 per contact length)."""
+    state = tyre.at(float(op.pressure))
+    dx = 2.0 * float(state.half_contact) / 32
+    return (float(op.speed) * (duration + SETTLE) + 4.0 * float(state.half_contact)) / dx
+
+
 def simulate(
     road: PowerLawRoad | SineRoad,
     op: OperatingPoint,

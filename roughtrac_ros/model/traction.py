@@ -12,6 +12,7 @@ import numpy as np
 
 from .envelope import Envelope
 from .errors import RoughtracError, as_scalar, finite_array, in_range, positive
+from .limits import check
 from .response import FrequencyBand, enveloped_temporal_psd, response_psd, sine_response, velocity_variance
 from .road import PowerLawRoad, Road, SineRoad, SmoothRoad, TabulatedRoad
 from .tyre import Tyre, TyreState
@@ -32,11 +33,11 @@ class OperatingPoint:
     torque: float | np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        positive("inflation pressure", self.pressure, "Pa")
-        positive("speed", self.speed, "m/s")
-        in_range("slip", self.slip, 0.0, 1.0)
+        check("inflation pressure", self.pressure)
+        check("speed", self.speed)
+        check("slip", self.slip)
         if self.torque is not None:
-            positive("torque", self.torque, "N·m")
+            check("torque", self.torque)
 
     def drive_torque(self) -> np.ndarray:
         """T [N·m]: the given torque, else the torque-slip model at this slip."""

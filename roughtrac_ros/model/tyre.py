@@ -13,7 +13,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .errors import RoughtracError, positive
+from .errors import RoughtracError
+from .limits import check
 
 GRAVITY = 9.81  # m/s², the thesis's program value (G.3 line 390)
 
@@ -33,10 +34,10 @@ class Tyre:
 
     def __post_init__(self) -> None:
         for name in ("mass", "outer_radius", "section_height", "width", "recovery_constant"):
-            positive(f"tyre {name}", getattr(self, name))
+            check(f"tyre {name}", getattr(self, name))
         for name in ("stiffness", "damping_ratio", "contact_coefficient"):
             if getattr(self, name) is not None:
-                positive(f"tyre {name}", getattr(self, name))
+                check(f"tyre {name}", getattr(self, name))
 
     def with_overrides(self, **overrides: float | None) -> "Tyre":
         """Copy with the given fields replaced (``None`` values are ignored)."""
@@ -90,7 +91,7 @@ def damping_ratio_law(pressure: np.ndarray) -> np.ndarray:
 
 def tyre_state(tyre: Tyre, pressure: float | np.ndarray) -> TyreState:
     """Evaluate ``tyre`` at inflation pressure [Pa]; raises if a law leaves its valid range."""
-    p = positive("inflation pressure", pressure, "Pa")
+    p = check("inflation pressure", pressure)
     k = stiffness_law(p) if tyre.stiffness is None else np.full_like(p, tyre.stiffness)
     q = contact_coefficient_law(p) if tyre.contact_coefficient is None else np.full_like(p, tyre.contact_coefficient)
     zeta = damping_ratio_law(p) if tyre.damping_ratio is None else np.full_like(p, tyre.damping_ratio)

@@ -1,0 +1,87 @@
+"""The ``roughtrac`` command line, one module per command family:
+
+* ``model``: predict, advise, sweep, simulate
+* ``road``: classify, iri, profile, fit-envelope
+* ``bags``: replay, report
+* ``ros``: run, record (rclpy, imported only when they run)
+
+Every bad argument or file ends in one line ``roughtrac: error: …`` and exit status 2; no
+traceback, NaN result or numpy warning reaches a user (set ROUGHTRAC_DEBUG=1 to see a traceback).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import warnings
+from typing import Sequence
+
+from ..model.errors import RoughtracError
+from .common import EXIT_USAGE, PROG, Parser
+
+EXIT_BROKEN_PIPE = 141  # as a process ended by SIGPIPE: the reader stopped reading, nothing is wrong here
+
+
+def build_parser() -> Parser:
+    """The full ``roughtrac`` argument parser."""
+    from . import bags, model, road, ros
+
+    parser = Parser(prog=PROG, description="Rough-terrain tractive efficiency of a pneumatic tyre (McGill thesis model).")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    for family in (model, road, bags, ros):
+        family.register(sub)
+    return parser
+
+
+def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """Split ``argv`` at ``--ros-args``: (ours, the ROS arguments from --ros-args on)."""
+    argv = list(argv)
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        return argv[:i], argv[i:]
+    return argv, []
+
+
+def _run(argv: Sequence[str]) -> int:
+    ours, ros_args = split_ros_args(argv)
+    args = build_parser().parse_args(ours)
+    args.ros_args = ros_args
+    if ros_args and args.command not in ("run", "record") and not getattr(args, "live", False):
+        raise RoughtracError(f"--ros-args is for run, record and replay --live, not {args.command!r}")
+    return int(args.func(args) or 0)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``roughtrac`` console script."""
+    try:
+        with warnings.catch_warnings():
+            # Overflow and invalid-value warnings from numpy are answered by the finite-result
+            # checks with one line; printed beside it they would only confuse.
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return _run(sys.argv[1:] if argv is None else argv)
+    except RoughtracError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except BrokenPipeError:
+        # `roughtrac … | head`: the reader has gone; point stdout at nothing so that the
+        # interpreter's final flush does not complain either.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
+    except OSError as exc:
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"{PROG}: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return EXIT_USAGE
+    except MemoryError:
+        print(f"{PROG}: error: out of memory: the input is larger than this machine can hold", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        return 130
+    except Exception as exc:  # the last guard: a user never sees a traceback
+        if os.environ.get("ROUGHTRAC_DEBUG"):
+            raise
+        print(f"{PROG}: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+
+
+__all__ = ["main", "build_parser", "split_ros_args"]

@@ -1,0 +1,78 @@
+"""Bag commands: ``replay`` (offline, or ``--live`` over DDS) and ``report``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from .common import add_overwrite, add_params_options, number, params_from
+from .ros import ros_command
+
+
+def warn(message: str) -> None:
+    """A warning line on stderr (the result still follows)."""
+    print(f"roughtrac: warning: {message}", file=sys.stderr)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """``roughtrac replay BAG``."""
+    if args.live:
+        return ros_command("roughtrac_ros.bag.live", "cmd_replay_live")(args)
+    from ..bag.replay import replay_offline
+
+    values = params_from(args, warn)
+    out = None if args.no_output else Path(args.out or f"{Path(args.bag).name.rstrip('/') or 'bag'}-roughtrac")
+    result = replay_offline(args.bag, out, values, progress=False if args.no_progress else None, overwrite=args.overwrite)
+    s = result.summary()
+    if args.json:
+        print(json.dumps(s, indent=2))
+        return 0
+    print(f"{args.bag}: {s['windows']} windows over {s['bag_seconds']:.1f} s of bag, road class {s['road_class']} "
+          f"({', '.join(f'{k} {v}' for k, v in sorted(s['classes'].items()))})")
+    print(f"  η_n mean {s['eta_n_mean']:.4f}, range {s['eta_n_min']:.4f}..{s['eta_n_max']:.4f}")
+    print(f"  {s['messages']} messages in {s['wall_seconds']:.2f} s: {s['real_time_factor']:.0f}× real time"
+          + (f"; dropped: {s['rejected']}" if s["rejected"] else "") + f"; out-of-range readings {s['out_of_range_readings']}")
+    if "output" in s:
+        print(f"  wrote {s['output']}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """``roughtrac report BAG``: one self-contained HTML page."""
+    from ..report import write_report
+
+    target = args.out or f"{Path(args.bag).name.rstrip('/') or 'bag'}-report.html"
+    out = write_report(args.bag, target, params_from(args, warn), overwrite=args.overwrite)
+    print(f"wrote {out}")
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add the bag commands to the ``roughtrac`` sub-parsers."""
+    p = sub.add_parser("replay", help="run the graph's chain over a bag (offline), or publish it over DDS (--live)")
+    p.add_argument("bag", help="rosbag2 bag (directory, .mcap or .db3)")
+    p.add_argument("-o", "--out", help="output bag of PSD frames and traction estimates: a folder, or one file if "
+                   "the name ends in .mcap (default: BAG-roughtrac)")
+    p.add_argument("--no-output", action="store_true", help="write no output bag, print the summary only")
+    add_overwrite(p, "output bag")
+    add_params_options(p)
+    p.add_argument("--live", action="store_true", help="publish the bag over DDS with /clock, for the node graph on use_sim_time")
+    p.add_argument("--rate", type=number("--rate", 0.0, 1e4, low_open=True), default=1.0,
+                   help="with --live: speed factor over recorded time (default 1)")
+    p.add_argument("--loop", action="store_true", help="with --live: start again at the end")
+    p.add_argument("--wait", type=number("--wait", 0.0, 3600.0, "s"), default=3.0,
+                   help="with --live: seconds to wait for a subscriber on every topic (default 3)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("report", help="a replay as one self-contained HTML page with plots")
+    p.add_argument("bag", help="rosbag2 bag")
+    p.add_argument("-o", "--out", help="output HTML (default BAG-report.html)")
+    add_overwrite(p, "report")
+    add_params_options(p)
+    p.set_defaults(func=cmd_report)
+

@@ -1,0 +1,275 @@
+"""Model commands: ``predict``, ``advise``, ``sweep`` and ``simulate``."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+from ..model.envelope import Envelope
+from ..model.errors import RoughtracError
+from ..model.response import FrequencyBand
+from ..model.road import PowerLawRoad, Road, SineRoad, SmoothRoad
+from ..model.traction import OperatingPoint, Prediction, predict
+from ..model.tyre import Tyre
+from ..outputs import Staged, checked_target, file_starts_with
+from .common import (SEED, add_model_options, add_operating_point, add_overwrite, emit, finite_or_raise, number)
+
+# Work bounds: a sweep evaluates points × pressures × bins numbers at once (about 40 bytes each
+# with its temporaries); a simulation holds about 200 bytes per sample.
+SWEEP_BUDGET = 5e6
+SIMULATION_SAMPLES = 5e6
+
+
+def tyre_of(args: argparse.Namespace) -> Tyre:
+    """The tyre the options describe (the thesis's 7:00 R16 XCL with overrides)."""
+    overrides = {"mass": args.mass, "outer_radius": args.radius, "section_height": args.section_height,
+                 "stiffness": args.stiffness, "damping_ratio": args.damping_ratio,
+                 "contact_coefficient": args.contact_coefficient, "recovery_constant": args.recovery_constant}
+    return Tyre().with_overrides(**overrides)
+
+
+def envelope_of(args: argparse.Namespace) -> Envelope:
+    """The enveloping filter the options describe."""
+    return Envelope(args.envelope, a=args.exp_a, b=args.exp_b)
+
+
+def band_of(args: argparse.Namespace) -> FrequencyBand:
+    """The prediction band the options describe."""
+    return FrequencyBand(low=args.band[0], high=args.band[1], bins=args.bins)
+
+
+def road_of(args: argparse.Namespace) -> Road:
+    """The road the options describe (default: program G.3's Go 4e-6, n 2)."""
+    if args.smooth:
+        return SmoothRoad()
+    if args.sine is not None:
+        return SineRoad(*args.sine)
+    if args.go is not None:
+        return PowerLawRoad(args.go, args.n)
+    if args.road is not None:
+        return PowerLawRoad.from_class(args.road)
+    return PowerLawRoad(4e-6, 2.0, label="thesis G.3 (Go 4e-6, n 2)")
+
+
+def operating_point_of(args: argparse.Namespace) -> OperatingPoint:
+    """The operating point the options describe."""
+    return OperatingPoint(pressure=args.pressure, speed=args.speed, slip=args.slip, torque=args.torque)
+
+
+PREDICTION_ROWS = (
+    ("eta_n", "nominal tractive efficiency η_n", "", "{:.4f}"),
+    ("eta", "tractive efficiency η", "", "{:.4f}"),
+    ("dbp_mean", "mean drawbar pull E[DBP]", "N", "{:.1f}"),
+    ("dbp_std", "drawbar pull spread σ_DBP", "N", "{:.2f}"),
+    ("zdot_ms", "E[ż²]", "m²/s²", "{:.4g}"),
+    ("omega", "wheel speed ω", "rad/s", "{:.3f}"),
+    ("torque", "drive torque T", "N·m", "{:.1f}"),
+    ("natural_frequency", "tyre natural frequency f_n", "Hz", "{:.3f}"),
+    ("rolling_radius", "rolling radius r_r", "m", "{:.4f}"),
+)
+
+
+def prediction_rows(result: Prediction) -> list[tuple[str, str, str]]:
+    """Table rows of a scalar prediction."""
+    d = result.as_dict()
+    return [(label, fmt.format(d[key]), unit) for key, label, unit, fmt in PREDICTION_ROWS]
+
+
+def cmd_predict(args: argparse.Namespace) -> int:
+    """``roughtrac predict``."""
+    from ..model.sweep import road_label
+
+    road = road_of(args)
+    result = predict(road, operating_point_of(args), tyre_of(args), envelope_of(args), band_of(args))
+    payload = result.as_dict() | {"road": road_label(road), "envelope": args.envelope}
+    rows = [("road", road_label(road), ""), ("envelope", args.envelope, "")] + prediction_rows(result)
+    emit(args, payload, rows)
+    return 0
+
+
+def cmd_advise(args: argparse.Namespace) -> int:
+    """``roughtrac advise``."""
+    from ..model.advice import advise
+    from ..model.sweep import road_label
+
+    road = road_of(args)
+    result = advise(road, operating_point_of(args), tuple(args.pressure_range), tyre_of(args), envelope_of(args), band_of(args))
+    payload = result.as_dict() | {"road": road_label(road), "pressure": args.pressure, "speed": args.speed, "slip": args.slip}
+    band = result.resonance_speed_band
+    rows = [
+        ("road", road_label(road), ""),
+        ("optimum slip", f"{result.optimum_slip:.3f}", f"(η_n {result.eta_n_at_optimum_slip:.4f})"),
+        ("best pressure in range", f"{result.best_pressure / 1e3:.1f}", f"kPa (η_n {result.eta_n_at_best_pressure:.4f})"),
+        ("η_n now", f"{result.eta_n_now:.4f}", ""),
+        ("η_n gain at best pressure", f"{result.eta_n_gain:+.4f}", ""),
+        ("resonance speed band", "none" if band is None else f"{band[0]:.2f}..{band[1]:.2f}",
+         "m/s" if band else "(no periodic component)"),
+    ]
+    emit(args, payload, rows)
+    return 0
+
+
+SWEEP_DEFAULT_ROADS = {
+    "slip": ["very-good", "average", "very-poor"],  # Fig. 5.3.2
+    "speed": ["sine:0.01:0.8"],  # Fig. 7.5.1 (0.02 m p-p, 0.8 m)
+    "pressure": ["very-good", "average", "very-poor"],  # Fig. 7.5.6
+    "roughness": ["4e-6:2"],  # Fig. 7.5.8 (Go along x, n = 2)
+}
+SWEEP_TITLES = {
+    "slip": "η_n against slip (cf. Fig. 5.3.2)",
+    "speed": "η_n against speed (cf. Figs. 7.5.1, 7.5.5)",
+    "pressure": "η_n against inflation pressure (cf. Fig. 7.5.6)",
+    "roughness": "η_n against roughness Go (cf. Fig. 7.5.8)",
+}
+SWEEP_CSV_HEADER = ["curve", "pressure_pa", "road"]
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``roughtrac sweep KIND``: CSV (and PNG) of η_n curves."""
+    from ..model.sweep import THESIS_PRESSURES, parse_road, sweep
+
+    specs = args.road or SWEEP_DEFAULT_ROADS[args.kind]
+    roads = [parse_road(s) for s in specs]
+    pressures = args.pressures or list(THESIS_PRESSURES)
+    work = args.points * len(pressures) * len(roads) * args.bins
+    if work > SWEEP_BUDGET:
+        raise RoughtracError(f"a sweep of {args.points} points × {len(pressures)} pressures × {len(roads)} roads × "
+                             f"{args.bins} bins is {work:.3g} evaluations, over the {SWEEP_BUDGET:.0e} this command holds "
+                             "in memory at once: fewer points, pressures or bins")
+    prefix = Path(args.out or f"roughtrac-sweep-{args.kind}")
+    csv_target = checked_target(prefix.with_suffix(".csv"), "sweep CSV", args.overwrite, file_starts_with(b"curve,pressure_pa,road,"))
+    png_target = None if args.no_plot else checked_target(prefix.with_suffix(".png"), "sweep plot", args.overwrite,
+                                                          file_starts_with(b"roughtrac"))
+    curves = sweep(args.kind, roads, pressures, speed=args.speed, slip=args.slip, points=args.points,
+                   tyre=tyre_of(args), envelope=envelope_of(args), band=band_of(args))
+    for c in curves:
+        finite_or_raise({"eta_n": c.eta_n, "eta": c.eta, "dbp_mean": c.dbp_mean, "dbp_std": c.dbp_std}, f"sweep curve {c.label!r}")
+    text = io.StringIO()
+    writer = csv.writer(text)
+    writer.writerow(SWEEP_CSV_HEADER + [args.kind, "eta_n", "eta", "dbp_mean_n", "dbp_std_n"])
+    for c in curves:
+        for i in range(c.x.size):
+            writer.writerow([c.label, f"{c.pressure:g}", c.road, f"{c.x[i]:.6g}", f"{c.eta_n[i]:.6f}",
+                             f"{c.eta[i]:.6f}", f"{c.dbp_mean[i]:.3f}", f"{c.dbp_std[i]:.3f}"])
+    staged_csv = Staged(csv_target, "sweep CSV", args.overwrite, file_starts_with(b"curve,pressure_pa,road,"), folder=False)
+    staged_png = None
+    try:
+        staged_csv.path.write_text(text.getvalue(), encoding="utf-8")
+        if png_target is not None:
+            from ..plots import sweep_figure
+
+            fixed = {"slip": f"V = {args.speed:g} m/s", "speed": f"slip {args.slip:g}",
+                     "pressure": f"V = {args.speed:g} m/s, slip {args.slip:g}",
+                     "roughness": f"V = {args.speed:g} m/s, slip {args.slip:g}"}[args.kind]
+            staged_png = Staged(png_target, "sweep plot", args.overwrite, file_starts_with(b"roughtrac"), folder=False)
+            sweep_figure(args.kind, curves, staged_png.path, f"{SWEEP_TITLES[args.kind]}; {fixed}")
+        csv_path = staged_csv.commit()
+        png_path = staged_png.commit() if staged_png is not None else None
+    finally:
+        staged_csv.discard()
+        if staged_png is not None:
+            staged_png.discard()
+    payload: dict[str, Any] = {
+        "kind": args.kind, "csv": str(csv_path), "png": None if png_path is None else str(png_path),
+        "curves": [{"label": c.label, "optimum": c.optimum, "eta_n_max": float(c.eta_n.max()),
+                    "eta_n_min": float(c.eta_n.min())} for c in curves],
+    }
+    if args.json:
+        print(json.dumps(payload, indent=2))
+        return 0
+    print(f"wrote {csv_path}" + ("" if png_path is None else f" and {png_path}"))
+    for c in curves:
+        best = c.optimum
+        where = f"optimum {args.kind} {best[0]:.4g} → η_n {best[1]:.4f}" if best else "no interior optimum"
+        print(f"  {c.label:<40} η_n {c.eta_n.min():.4f}..{c.eta_n.max():.4f}  {where}")
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """``roughtrac simulate``: the time-domain run beside the prediction."""
+    from ..model.simulate import nonlinear_std, simulate, simulation_samples
+    from ..model.sweep import road_label
+    from ..model.traction import drawbar_coefficients, wheel_speed
+
+    road = road_of(args)
+    if not isinstance(road, (PowerLawRoad, SineRoad)):
+        raise RoughtracError("simulate needs a random or sine road: give --road CLASS, --go GO --n N or --sine H L")
+    if args.envelope != "rect":
+        raise RoughtracError("simulate models the rectangular envelope (moving average); use --envelope rect")
+    op, tyre, band = operating_point_of(args), tyre_of(args), band_of(args)
+    samples = simulation_samples(op, tyre, args.duration)
+    if samples > SIMULATION_SAMPLES:
+        longest = args.duration * SIMULATION_SAMPLES / samples
+        raise RoughtracError(f"a {args.duration:g} s simulation at {args.speed:g} m/s is {samples:.3g} samples, over the "
+                             f"{SIMULATION_SAMPLES:.0e} (about 1 GB) this command holds: at most {longest:.0f} s at this speed")
+    sim = simulate(road, op, tyre, duration=args.duration, seed=args.seed, band=band)
+    pred = predict(road, op, tyre, envelope_of(args), band)
+    state = tyre.at(args.pressure)
+    coeff = drawbar_coefficients(sim.torque, wheel_speed(args.speed, state.rolling_radius, args.slip), args.speed, state)
+    pred_nl = float(nonlinear_std(pred.dbp_std, pred.zdot_ms, coeff.damping_loss))
+    payload = {
+        "prediction": pred.as_dict(),
+        "simulation": {"dbp_mean": sim.dbp_mean, "dbp_std": sim.dbp_std, "dbp_linear_std": sim.dbp_linear_std,
+                       "zdot_ms": sim.zdot_ms, "eta_n": sim.eta_n, "duration": args.duration, "seed": args.seed},
+        "dbp_std_with_quadratic_term": pred_nl,
+    }
+    finite_or_raise(payload)
+    if args.json:
+        print(json.dumps(payload, indent=2))
+        return 0
+    print(f"road {road_label(road)}, {args.pressure:g} Pa, {args.speed:g} m/s, slip {args.slip:g}, {args.duration:g} s")
+    print(f"{'':<34}{'prediction':>14}{'simulation':>14}{'ratio':>9}")
+    for name, a, b in (
+        ("E[DBP] [N]", pred.dbp_mean, sim.dbp_mean),
+        ("σ of ε2ż + ε3z [N] (linearised)", pred.dbp_std, sim.dbp_linear_std),
+        ("σ of eq. 4.19 [N] (nonlinear)", pred_nl, sim.dbp_std),
+        ("E[ż²] [m²/s²]", pred.zdot_ms, sim.zdot_ms),
+        ("η_n", pred.eta_n, sim.eta_n),
+    ):
+        ratio = f"{b / a:>9.4f}" if a != 0 else f"{'—':>9}"
+        print(f"{name:<34}{float(a):>14.5g}{float(b):>14.5g}{ratio}")
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add the model commands to the ``roughtrac`` sub-parsers."""
+    from ..model.sweep import KINDS
+
+    p = sub.add_parser("predict", help="E[DBP], σ_DBP, η and η_n at one operating point")
+    add_operating_point(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_predict)
+
+    p = sub.add_parser("advise", help="optimum slip, best pressure in a range, resonance speed band")
+    add_operating_point(p)
+    p.add_argument("--pressure-range", type=number("--pressure-range", 1e3, 2e6, "Pa"), nargs=2, default=(80e3, 310.3e3),
+                   metavar=("LOW", "HIGH"), help="pressures [Pa] the advice may choose from (default 80000 310300)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_advise)
+
+    p = sub.add_parser("sweep", help="the thesis's curves as CSV and PNG")
+    p.add_argument("kind", choices=KINDS)
+    p.add_argument("--road", action="append", metavar="SPEC",
+                   help="road: smooth, A..H, very-good, average, very-poor, GO:N, sine:H:LAMBDA (repeatable)")
+    p.add_argument("--pressures", type=number("--pressures", 1e3, 2e6, "Pa"), nargs="+", metavar="PA",
+                   help="one line per pressure [Pa] (default 310300 137900 34500)")
+    p.add_argument("--speed", type=number("--speed", 0.01, 100.0, "m/s"), default=5.0, help="fixed speed [m/s] where not swept (default 5)")
+    p.add_argument("--slip", type=number("--slip", 0.0, 0.9), default=0.2, help="fixed slip where not swept (default 0.2)")
+    p.add_argument("--points", type=number("--points", 3, 10000, integer=True), default=64, help="points along the swept axis (default 64)")
+    p.add_argument("--out", help="output prefix for .csv and .png (default roughtrac-sweep-KIND)")
+    p.add_argument("--no-plot", action="store_true", help="write the CSV only")
+    add_overwrite(p, "CSV and PNG")
+    p.add_argument("--json", action="store_true")
+    add_model_options(p)
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("simulate", help="time-domain run beside the frequency-domain prediction")
+    add_operating_point(p)
+    p.add_argument("--duration", type=number("--duration", 1.0, 1e5, "s"), default=300.0, help="simulated time [s] (default 300)")
+    p.add_argument("--seed", type=SEED, default=0, help="random seed (0..2^32-1)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_simulate)

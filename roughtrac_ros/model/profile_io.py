@@ -1,0 +1,229 @@
+"""Road profile files as people have them (NPY, or delimited text) in, and ours out.
+
+Text files: an optional header row; one column (heights) or two (x, height); comma, semicolon,
+tab or blank separators; decimal points or decimal commas; a UTF-8 byte-order mark; '#'
+comment lines. Heights are metres unless ``units='mm'`` (x is always metres). Every problem is
+one message naming the file, the line and what is wrong.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import RoughtracError
+
+MAX_BYTES = 1 << 30  # a profile file larger than 1 GiB is refused before it is read
+MAX_LINE = 4096  # characters: a longer line is not a row of one or two numbers
+MAX_HEIGHT = 1e5  # m: beyond 100 km a number is not a height of a road (and its PSD would overflow)
+UNITS = {"m": 1.0, "mm": 1e-3}
+# Rounded x values (a file written with few digits) may stray this far from the uniform grid.
+X_JITTER = 0.5  # of a sample spacing
+
+
+@dataclass(frozen=True)
+class Profile:
+    """Heights [m] on a uniform grid of spacing ``dx`` [m], and what the reader decided."""
+
+    heights: np.ndarray
+    dx: float
+    notes: tuple[str, ...] = ()
+
+
+def _fail(path: Path, what: str, line: int | None = None) -> RoughtracError:
+    where = f" line {line}" if line is not None else ""
+    return RoughtracError(f"profile file {path}{where}: {what}")
+
+
+def read_profile(path: str | Path, dx: float | None = None, units: str = "m", decimal: str = "auto") -> Profile:
+    """Read a profile file; ``dx`` [m] is needed only without an x column; ``decimal`` is 'auto',
+    'point' or 'comma'."""
+    if decimal not in ("auto", "point", "comma"):
+        raise RoughtracError(f"unknown decimal mark {decimal!r}: expected auto, point or comma")
+    path = Path(path)
+    if units not in UNITS:
+        raise RoughtracError(f"unknown height units {units!r}: expected m or mm")
+    if not path.is_file():
+        raise RoughtracError(f"profile file {path} does not exist")
+    if path.stat().st_size > MAX_BYTES:
+        raise _fail(path, f"{path.stat().st_size / 2**20:.0f} MiB is more than the {MAX_BYTES >> 20} MiB a profile may hold")
+    if path.suffix.lower() == ".npy":
+        table, notes = _read_npy(path), []
+        lines = None
+    else:
+        table, lines, notes = _read_text(path, decimal)
+    if table.ndim == 2 and table.shape[1] == 1:
+        table = table[:, 0]
+    if table.ndim == 1:
+        heights = table
+        if dx is None:
+            raise _fail(path, "has no x column: give the sample spacing with --dx")
+    elif table.ndim == 2 and table.shape[1] == 2:
+        x, heights = table[:, 0], table[:, 1]
+        dx = _spacing(path, x, dx, lines)
+    else:
+        raise _fail(path, f"must have one column (heights) or two (x, height), got {table.shape[-1] if table.ndim == 2 else table.ndim} "
+                          f"{'columns' if table.ndim == 2 else 'dimensions'}")
+    if not (math.isfinite(dx) and dx > 0.0):
+        raise _fail(path, f"sample spacing must be a positive length, got {dx:g} m")
+    heights = heights * UNITS[units]
+    _check_heights(path, heights, lines)
+    return Profile(np.ascontiguousarray(heights, dtype=float), float(dx), tuple(notes))
+
+
+def load_profile(path: str | Path, dx: float | None = None, units: str = "m") -> tuple[np.ndarray, float]:
+    """(heights [m], dx [m]) of a profile file (see ``read_profile``)."""
+    profile = read_profile(path, dx, units)
+    return profile.heights, profile.dx
+
+
+def _read_npy(path: Path) -> np.ndarray:
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError) as exc:
+        raise _fail(path, f"is not a readable NPY array: {exc}") from exc
+    if data.dtype.kind not in "fiu":
+        raise _fail(path, f"holds {data.dtype} values, not real numbers")
+    if data.size == 0:
+        raise _fail(path, "holds no heights (an empty array)")
+    return np.asarray(data, dtype=float)
+
+
+def _decode(path: Path) -> str:
+    raw = path.read_bytes()
+    if b"\x00" in raw[:4096]:
+        raise _fail(path, "is not text (it holds NUL bytes): give a CSV or NPY profile")
+    try:
+        return raw.decode("utf-8-sig")  # a byte-order mark is not part of the first number
+    except UnicodeDecodeError as exc:
+        raise _fail(path, f"is not UTF-8 text: {exc.reason} at byte {exc.start}") from None
+
+
+_NUMBER = re.compile(r"^[+-]?(\d+([.,]\d*)?|[.,]\d+)([eE][+-]?\d+)?$")
+
+
+def _separator(lines: list[str]) -> str | None:
+    """The field separator of the data lines: ';', tab, ',' or None (blanks)."""
+    sample = lines[:50]
+    for sep in (";", "\t"):
+        if any(sep in line for line in sample):
+            return sep
+    if any("," in line for line in sample):
+        # "0,5 0,7": blank-separated fields holding decimal commas; "0.5,0.7" or "1,5": comma-separated.
+        blank_split = [line.split() for line in sample]
+        if all(len(f) > 1 for f in blank_split) and all("." not in line for line in sample):
+            return None
+        return ","
+    return None
+
+
+def _read_text(path: Path, decimal: str) -> tuple[np.ndarray, list[int], list[str]]:
+    text = _decode(path)
+    notes: list[str] = []
+    rows: list[tuple[int, str]] = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if len(line) > MAX_LINE:
+            raise _fail(path, f"is {len(line)} characters long: not a row of heights", number)
+        stripped = line.strip()
+        if stripped and not stripped.startswith("#"):
+            rows.append((number, stripped))
+    if not rows:
+        raise _fail(path, "holds no heights")
+    sep = _separator([r[1] for r in rows])
+    split = (lambda s: [f.strip() for f in s.split(sep)]) if sep else (lambda s: s.split())
+    first = rows[0][1]
+    header = None
+    if not all(_NUMBER.match(f) for f in split(first) if f):
+        header = first
+        rows = rows[1:]
+        if not rows:
+            raise _fail(path, "holds a header and no heights")
+    if decimal == "auto":
+        comma_decimal = sep in (";", "\t", None) and any("," in r[1] for r in rows[:50])
+    else:
+        comma_decimal = decimal == "comma"
+    if comma_decimal:
+        notes.append("decimal commas")
+    if header is not None:
+        notes.append(f"header row: {header[:60]}")
+        if "mm" in header.lower():
+            notes.append("the header names mm: heights are read in the units given by --units")
+    width = None
+    values: list[list[float]] = []
+    for number, line in rows:
+        fields = [f for f in split(line) if f != ""] if sep is None else split(line)
+        if comma_decimal:
+            fields = [f.replace(",", ".") for f in fields]
+        try:
+            parsed = [float(f) for f in fields]
+        except ValueError:
+            bad = next(f for f in fields if not _is_float(f))
+            raise _fail(path, f"{bad[:40]!r} is not a number", number) from None
+        if width is None:
+            width = len(parsed)
+        elif len(parsed) != width:
+            raise _fail(path, f"{len(parsed)} columns where the first row has {width}", number)
+        values.append(parsed)
+    return np.array(values, dtype=float), [r[0] for r in rows], notes
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _spacing(path: Path, x: np.ndarray, dx: float | None, lines: list[int] | None) -> float:
+    """The spacing of an x column: uniform within the rounding of its printed digits."""
+    if x.size < 2:
+        raise _fail(path, "needs at least 2 rows with an x column")
+    if not np.all(np.isfinite(x)):
+        raise _fail(path, "the x column has a non-finite value", _line(lines, int(np.flatnonzero(~np.isfinite(x))[0])))
+    step = np.diff(x)
+    if np.any(step <= 0.0):
+        i = int(np.flatnonzero(step <= 0.0)[0]) + 1
+        raise _fail(path, f"x does not increase ({x[i - 1]:g} then {x[i]:g} m)", _line(lines, i))
+    index = np.arange(x.size, dtype=float)
+    slope, icpt = np.polyfit(index, x, 1)
+    stray = np.abs(x - (icpt + slope * index))
+    if stray.max() > X_JITTER * slope:
+        i = int(np.argmax(stray))
+        raise _fail(path, f"x is not on a uniform grid (x = {x[i]:g} m is {stray[i] / slope:.2f} sample spacings off): "
+                          "resample it first", _line(lines, i))
+    if dx is not None and abs(dx - slope) > 1e-4 * dx:
+        raise _fail(path, f"--dx {dx:g} m disagrees with the x column ({slope:.6g} m)")
+    return float(slope)
+
+
+def _line(lines: list[int] | None, row: int) -> int | None:
+    return None if lines is None else lines[row]
+
+
+def _check_heights(path: Path, heights: np.ndarray, lines: list[int] | None) -> None:
+    if heights.size < 8:
+        raise _fail(path, f"needs at least 8 heights, got {heights.size}")
+    bad = np.flatnonzero(~np.isfinite(heights))
+    if bad.size:
+        row = int(bad[0])
+        raise _fail(path, f"height {float(heights[row])} (sample {row}) is not finite", _line(lines, row))
+    big = np.flatnonzero(np.abs(heights) > MAX_HEIGHT)
+    if big.size:
+        row = int(big[0])
+        raise _fail(path, f"height {heights[row]:g} m (sample {row}) is not a road height (|h| ≤ {MAX_HEIGHT:g} m); "
+                          "wrong --units?", _line(lines, row))
+
+
+def write_profile(path: str | Path, heights: np.ndarray, dx: float, npy: bool = False) -> None:
+    """Write (x, height) [m] as NPY or CSV; x is exact to the last digit, so it reads back uniform."""
+    table = np.column_stack([np.arange(heights.size) * dx, heights])
+    if npy:
+        with open(path, "wb") as handle:
+            np.save(handle, table)
+        return
+    np.savetxt(path, table, delimiter=",", header="x_m,height_m", comments="", fmt=("%.15g", "%.10g"))
