@@ -34,6 +34,6 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": ["roughtrac = roughtrac_ros.cli:main"]
-        + [f"{node} = {PACKAGE}.nodes.{node}:main" for node in NODES],
+        + [f"{node} = {PACKAGE}.launchers:{node}" for node in NODES],
     },
 )

@@ -6,7 +6,11 @@
 # layout.dim[0]: label "<axis name> [<unit>]" (or "fields" for a state vector), size rows, stride rows*cols
 # layout.dim[1]: label "<col name> [<unit>], …" naming every column, size cols, stride cols
 # (a state vector has one dim: label "<field> [<unit>], …", size = number of fields)
-format_version: 2  # 2: enveloped_psd and response_psd carry psd_y1 along
+format_version: 3  # 2: enveloped_psd and response_psd carry psd_y1 along; 3: the validity verdict in the header, nullable fields
+
+# A table frame holds at most this many rows (band_bins ≤ 20000, plus spectral lines); a larger
+# frame is rejected before it is decoded, so a hostile or broken publisher cannot stall a node.
+max_rows: 20008
 
 header:
   - {name: layout_id, unit: "1", doc: "which layout below (its id)"}
@@ -26,6 +30,9 @@ header:
   - {name: measured_low, unit: c/m, doc: "low edge of the measured band (0, 0 = analytic PSD)"}
   - {name: measured_high, unit: c/m, doc: "high edge of the measured band"}
   - {name: dominant_wavelength, unit: m, doc: "wavelength of a periodic component (0 = none)"}
+  - {name: validity, unit: "1", doc: "validity verdict of the prediction: 0 ok, 1 caution, 2 invalid (NaN before the efficiency estimator)", nullable: true}
+  - {name: lift_off_probability, unit: "1", doc: "P(dynamic load > static load) for a Gaussian load (NaN before the efficiency estimator)", nullable: true}
+  - {name: dbp_std_nonlinear, unit: N, doc: "sigma_DBP with the xi*c_T*zdot^2/V term the linearisation drops (NaN before the efficiency estimator)", nullable: true}
 
 layouts:
   profile_psd:
@@ -76,7 +83,7 @@ layouts:
       - {name: slip, unit: "1"}
       - {name: samples, unit: "1"}
       - {name: window, unit: s}
-      - {name: predicted_eta_n, unit: "1"}
+      - {name: predicted_eta_n, unit: "1", nullable: true}
     doc: "measured traction over the last `measured_window` seconds, as Appendix F (eqs. 4.35, 4.36), beside the prediction"
   measured_dbp_psd:
     id: 6

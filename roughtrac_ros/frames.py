@@ -27,10 +27,11 @@ class FrameError(RoughtracError):
 
 @dataclass(frozen=True)
 class Column:
-    """A named quantity and its unit."""
+    """A named quantity and its unit; a nullable field may be NaN (not known), never infinite."""
 
     name: str
     unit: str
+    nullable: bool = False
 
     @functools.cached_property
     def label(self) -> str:
@@ -70,6 +71,7 @@ class Definitions:
     header: tuple[str, ...]
     nullable: frozenset[str]
     layouts: dict[str, Layout] = field(default_factory=dict)
+    max_rows: int = 20008
 
 
 def definitions_path() -> Path:
@@ -95,7 +97,8 @@ def definitions() -> Definitions:
         axis = Column(**spec["axis"]) if "axis" in spec else None
         cols = tuple(Column(**c) for c in spec.get("columns", spec.get("fields", [])))
         layouts[name] = Layout(name=name, id=int(spec["id"]), topic=spec["topic"], axis=axis, columns=cols, doc=spec.get("doc", ""))
-    return Definitions(format_version=int(raw["format_version"]), header=header, nullable=nullable, layouts=layouts)
+    return Definitions(format_version=int(raw["format_version"]), header=header, nullable=nullable, layouts=layouts,
+                       max_rows=int(raw["max_rows"]))
 
 
 def layout(name: str) -> Layout:
@@ -214,6 +217,11 @@ def decode(msg: Any, name: str) -> Frame:
     lay = layout(name)
     defs = definitions()
     try:
+        # Sizes first, before any copy: a frame larger than any layout allows is refused unread.
+        limit = len(defs.header) + defs.max_rows * (1 + max((len(x.columns) for x in defs.layouts.values()), default=1))
+        if len(msg.data) > limit or len(msg.layout.dim) > 4:
+            raise FrameError(f"{name}: {len(msg.data)} values and {len(msg.layout.dim)} dims exceed what a frame may hold "
+                             f"({limit} values, {defs.max_rows} rows)")
         dims = [(str(d.label), int(d.size), int(d.stride)) for d in msg.layout.dim]
         offset = int(msg.layout.data_offset)
         data = np.asarray(msg.data, dtype=float)
@@ -261,18 +269,21 @@ def decode(msg: Any, name: str) -> Frame:
 def _check(frame: Frame, lay: Layout) -> None:
     defs = definitions()
     for key, value in frame.header.items():
-        if not math.isfinite(value) and key not in defs.nullable:
-            raise FrameError(f"{lay.name}: header {key} is {value!r}, must be finite")
+        if not math.isfinite(value) and (key not in defs.nullable or not math.isnan(value)):
+            raise FrameError(f"{lay.name}: header {key} is {value!r}, must be finite" + (" or NaN" if key in defs.nullable else ""))
     if frame.header["stamp_nanosec"] < 0 or frame.header["stamp_nanosec"] >= 1e9:
         raise FrameError(f"{lay.name}: stamp_nanosec {frame.header['stamp_nanosec']:g} outside [0, 1e9)")
     if not lay.is_table:
         for c in lay.columns:
-            if not math.isfinite(frame.values[c.name]):
-                raise FrameError(f"{lay.name}: field {c.name} is not finite")
+            value = frame.values[c.name]
+            if not math.isfinite(value) and not (c.nullable and math.isnan(value)):
+                raise FrameError(f"{lay.name}: field {c.name} is {value!r}, must be finite" + (" or NaN" if c.nullable else ""))
         return
     axis = frame.axis
     if axis.ndim != 1 or axis.size < 2:
         raise FrameError(f"{lay.name}: needs at least 2 rows, got {axis.size}")
+    if axis.size > defs.max_rows:
+        raise FrameError(f"{lay.name}: {axis.size} rows, more than the {defs.max_rows} a frame may hold")
     columns = [frame.values[c.name] for c in lay.columns]
     # Every frame of every hop passes here: one cheap test of the whole table first (NaN fails
     # every comparison), and the fault is looked for only in a table that fails it.

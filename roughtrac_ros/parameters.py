@@ -82,7 +82,8 @@ ENVELOPE = {
 BAND = {
     "band_low": Spec(0.1, "low edge of the prediction band [Hz] (eq. 5.8)", *_range("band low edge")),
     "band_high": Spec(20.0, "high edge of the prediction band [Hz] (eq. 5.8)", *_range("band high edge")),
-    "band_bins": Spec(200, "quadrature points over the band [1]", *(int(x) for x in _range("band bins"))),
+    # A frame holds one row per bin, and msg_defs/frames.yaml bounds frames at max_rows: the graph's limit.
+    "band_bins": Spec(200, "quadrature points over the band [1]", 2, 20000),
 }
 COMMON = {
     "stale_timeout": Spec(0.5, "an input older than this falls back to its parameter [s]", 0.01, 3600.0),
@@ -94,6 +95,7 @@ OPERATING = {
     "torque": Spec(0.0, "drive torque [N m] (fallback); 0 = the torque-slip model", 0.0, LIMITS["torque"].high),
     "wheel_joint": Spec("wheel", "joint in joint_states whose velocity [rad/s] and effort [N m] drive the wheel"),
     "measured_window": Spec(5.0, "window of the measured efficiency from drawbar, joint_states and odom [s]", 0.1, 3600.0),
+    "measured_rate": Spec(1.0, "measured efficiency updates per second, whether or not response frames arrive [Hz]", 0.01, 100.0),
     "advice_pressure_min": Spec(80e3, "lowest pressure the advice may recommend (central tyre inflation range) [Pa]", *_range("inflation pressure")),
     "advice_pressure_max": Spec(310.3e3, "highest pressure the advice may recommend [Pa]", *_range("inflation pressure")),
 }

@@ -16,7 +16,7 @@ from .bag.replay import ReplayResult, replay_offline
 from .model.advice import road_of_frame
 from .model.iso8608 import CLASSES, N0, WAVINESS, class_limits
 from .model.traction import OperatingPoint, predict
-from .stages import TyreConfig
+from .stages import TyreConfig, frame_time as frame_seconds
 
 
 def _png(fig: Any) -> str:
@@ -70,7 +70,7 @@ def eta_plot(result: ReplayResult) -> str:
     t0 = result.estimates[0].time
     t = np.array([e.time - t0 for e in result.estimates])
     ax.plot(t, [e.eta_n for e in result.estimates], "o-", label="predicted η_n (thesis model)")
-    measured = [(e.time - t0, e.measured.values["eta_n"]) for e in result.estimates if e.measured is not None]
+    measured = [(frame_seconds(m) - t0, m.values["eta_n"]) for m in result.measured]
     if measured:
         ax.plot(*zip(*measured), "s--", label="measured η_n (drawbar, wheel, odom)")
     ax.set_xlabel("time in bag [s]")

@@ -15,12 +15,13 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .frames import Frame, state_frame, table_frame
+from .frames import Frame, new_header, state_frame, table_frame
 from .model.advice import Advice, advise, road_of_frame
 from .model.measured import MeasuredTraction, dbp_psd, measured_traction
 from .model.traction import OperatingPoint
 from .model.envelope import Envelope
 from .model.errors import RoughtracError
+from .model.limits import LIMITS, check
 from .model.iso8608 import check_class
 from .model.profile import random_profile, sine_profile
 from .model.profile_io import load_profile
@@ -32,7 +33,9 @@ from .model.tyre import Tyre
 from .pipeline import RoadInfo, analytic_road_info, enveloped_frame, measured_road_info, profile_frame, response_frame, traction
 
 SYNTHETIC_LENGTH = 2000.0  # m of generated profile for synthetic_mode 'profile' (looped)
-MAX_SLIP = 0.99
+MEASURED_LAG = 0.1  # s: a measured window ends this long before its tick, so readings in flight have arrived
+MAX_WHEEL_SPEED = 1e4  # rad/s: beyond this a joint velocity is not a wheel's
+MAX_DRAWBAR = 1e7  # N: beyond this a load cell reading is not a drawbar pull
 Warn = Callable[[str], None]
 
 
@@ -124,7 +127,12 @@ class Freshness:
 
 def frame_time(frame: Frame) -> float:
     """A frame's source stamp [s]."""
-    return frame.header["stamp_sec"] + frame.header["stamp_nanosec"] * 1e-9
+    return frame_time_of(frame.header)
+
+
+def frame_time_of(header: dict[str, float]) -> float:
+    """A header's source stamp [s]."""
+    return header["stamp_sec"] + header["stamp_nanosec"] * 1e-9
 
 
 @dataclass(frozen=True)
@@ -167,6 +175,14 @@ def _generate(road: Road, values: dict[str, Any]) -> tuple[np.ndarray, float]:
     return np.zeros(int(SYNTHETIC_LENGTH / dx)), dx
 
 
+def odom_speed(speed: float) -> float:
+    """|V| [m/s] of an odometry reading, or RoughtracError when it is not a vehicle's speed (the
+    same limit the ``speed`` parameter has; a standing vehicle, 0, is a valid reading)."""
+    if not math.isfinite(speed) or abs(speed) > LIMITS["speed"].high:
+        raise RoughtracError(f"odom speed {speed:g} m/s is outside [0, {LIMITS['speed'].high:g}] m/s")
+    return abs(float(speed))
+
+
 class ProfileStage:
     """profile_publisher's logic: road windows → profile PSD frames."""
 
@@ -188,9 +204,7 @@ class ProfileStage:
 
     def on_odom(self, speed: float, now: float, stamp: float = 0.0) -> None:
         """Odometry speed [m/s] stamped ``stamp`` [s], received at ``now``."""
-        if not math.isfinite(speed):
-            raise RoughtracError(f"odom speed is {speed}")
-        self.odom.update(abs(speed), now, stamp)
+        self.odom.update(odom_speed(speed), now, stamp)
 
     def speed(self, now: float, at: float | None = None) -> tuple[float, str]:
         """Speed [m/s] from odom (as it was at ``at``) if fresh, else the parameter."""
@@ -223,7 +237,8 @@ class ProfileStage:
             count = int(round(cfg.values["window_length"] / dx))
             start = int(self.cursor / dx) % heights.size
             idx = (start + np.arange(count)) % heights.size
-            self.cursor += speed / cfg.values["publish_rate"]  # drive on by one tick's distance
+            # Drive on by one tick's distance, on a loop of the profile's length (so the cursor stays small).
+            self.cursor = (self.cursor + speed / cfg.values["publish_rate"]) % (heights.size * dx)
             info = measured_road_info(heights[idx], dx, cfg.fit_band)
         return self._frame(info, speed, stamp)
 
@@ -243,10 +258,20 @@ class TyreConfig:
     envelope: Envelope
 
     @classmethod
-    def build(cls, values: dict[str, Any]) -> "TyreConfig":
+    def build(cls, values: dict[str, Any], live_pressures: tuple[float, ...] = ()) -> "TyreConfig":
+        """Build and check: the tyre's laws must hold at the fallback pressure and at every pressure
+        the node is working at now (``live_pressures``), and an advice range must be low < high."""
         tyre = tyre_from(values)
-        tyre.at(float(values["inflation_pressure"]))  # the laws must hold where the graph works
+        tyre.at(float(values["inflation_pressure"]))
+        for pressure in live_pressures:
+            try:
+                tyre.at(float(pressure))
+            except RoughtracError as exc:
+                raise RoughtracError(f"at the pressure in use now ({pressure / 1e3:.1f} kPa, from tyre_pressure): {exc}") from None
         envelope = envelope_from(values) if "envelope" in values else Envelope()
+        if "advice_pressure_min" in values and not values["advice_pressure_min"] < values["advice_pressure_max"]:
+            raise RoughtracError(f"advice_pressure_min ({values['advice_pressure_min']:g} Pa) must be below "
+                                 f"advice_pressure_max ({values['advice_pressure_max']:g} Pa)")
         return cls(values=dict(values), tyre=tyre, envelope=envelope)
 
 
@@ -263,9 +288,8 @@ class EnvelopeStage:
 
     def on_pressure(self, pressure: float, now: float, stamp: float = 0.0) -> None:
         """A tyre pressure reading [Pa] stamped ``stamp`` [s]."""
-        if not math.isfinite(pressure) or pressure <= 0.0:
-            raise RoughtracError(f"tyre_pressure {pressure} Pa is not a positive pressure")
-        self.config.tyre.at(float(pressure))
+        check("inflation pressure", float(pressure))  # the inflation_pressure parameter's limits
+        self.config.tyre.at(float(pressure))  # and the tyre's laws must hold there
         self.pressure.update(float(pressure), now, stamp)
 
     def current_pressure(self, now: float, at: float | None = None) -> tuple[float, str]:
@@ -333,7 +357,9 @@ class EfficiencyStage:
     def __init__(self, config: TyreConfig, warn: Warn = lambda _: None) -> None:
         self.config = config
         self.wheel = Freshness("joint_states", "slip", warn)
-        self.slip_clamped = 0
+        self.slip_refused = 0
+        self.measured_sequence = 0
+        self.last_tick: float | None = None
         self.last: dict[str, Any] | None = None
         self.drawbar, self.speeds, self.wheels = Samples(), Samples(), Samples()
         self.measured: MeasuredTraction | None = None
@@ -352,8 +378,10 @@ class EfficiencyStage:
         i = list(names).index(name)
         omega = velocity[i] if i < len(velocity) else float("nan")
         torque = effort[i] if i < len(effort) else float("nan")
-        if not math.isfinite(omega):
-            raise RoughtracError(f"joint {name} has no finite velocity")
+        if not math.isfinite(omega) or abs(omega) > MAX_WHEEL_SPEED:
+            raise RoughtracError(f"joint {name} velocity {omega:g} rad/s is not a wheel speed (|ω| ≤ {MAX_WHEEL_SPEED:g})")
+        if math.isfinite(torque) and torque > LIMITS["torque"].high:
+            raise RoughtracError(f"joint {name} effort {torque:g} N·m is above the torque limit {LIMITS['torque'].high:g} N·m")
         self.wheel.update((abs(omega), torque if math.isfinite(torque) and torque > 0.0 else None), now, stamp)
         if math.isfinite(torque):
             self.wheels.add(stamp if stamp > 0.0 else now, (abs(omega), torque), self._keep())
@@ -363,15 +391,13 @@ class EfficiencyStage:
 
     def on_drawbar(self, force: float, now: float, stamp: float = 0.0) -> None:
         """A drawbar pull reading [N] (geometry_msgs/WrenchStamped force.x)."""
-        if not math.isfinite(force):
-            raise RoughtracError(f"drawbar force is {force}")
+        if not math.isfinite(force) or abs(force) > MAX_DRAWBAR:
+            raise RoughtracError(f"drawbar force {force:g} N is not a drawbar pull (|F| ≤ {MAX_DRAWBAR:g} N)")
         self.drawbar.add(stamp if stamp > 0.0 else now, float(force), self._keep())
 
     def on_odom(self, speed: float, now: float, stamp: float = 0.0) -> None:
         """An odometry speed [m/s] for the measured efficiency."""
-        if not math.isfinite(speed):
-            raise RoughtracError(f"odom speed is {speed}")
-        self.speeds.add(stamp if stamp > 0.0 else now, abs(speed), self._keep())
+        self.speeds.add(stamp if stamp > 0.0 else now, odom_speed(speed), self._keep())
 
     def _window(self, at: float) -> tuple[np.ndarray, list, list, list]:
         """Drawbar stamps and values, speeds and wheel readings of the window before ``at``."""
@@ -385,8 +411,7 @@ class EfficiencyStage:
         times, dbp, speed, wheel = window if window is not None else self._window(at)
         if len(dbp) < 2 or not speed or not wheel:
             return None
-        pressure = float(self.last["header"]["inflation_pressure"]) if self.last else float(self.config.values["inflation_pressure"])
-        rolling = float(self.config.tyre.at(pressure).rolling_radius)
+        rolling = float(self.config.tyre.at(self._measured_pressure()).rolling_radius)
         self.measured = measured_traction(np.array(dbp), np.array(speed), np.array([w[1] for w in wheel]),
                                           np.array([w[0] for w in wheel]), rolling, times, band)
         return self.measured
@@ -424,9 +449,13 @@ class EfficiencyStage:
             raise RoughtracError("wheel at rest: no slip defined")
         rolling = float(self.config.tyre.at(float(pressure)).rolling_radius)
         slip = 1.0 - speed / (rolling * omega)  # eq. 4.5
-        if not 0.0 <= slip <= MAX_SLIP:
-            self.slip_clamped += 1
-            slip = min(max(slip, 0.0), MAX_SLIP)
+        limit = LIMITS["slip"]
+        if not limit.low <= slip <= limit.high:
+            # A braking wheel (s < 0) or one spinning nearly in place is outside every law of the
+            # model: no prediction is made for it, rather than one at a clamped, made-up slip.
+            self.slip_refused += 1
+            raise RoughtracError(f"slip {slip:.3f} from joint_states and odom is outside the model's "
+                                 f"{limit.low:g}..{limit.high:g}: no prediction for this frame")
         return slip, torque, source
 
     def process(self, frame: Frame, now: float) -> tuple[Prediction, Frame]:
@@ -437,25 +466,69 @@ class EfficiencyStage:
         return pred, state
 
     def extras(self, response: Frame, predicted: Prediction) -> list[tuple[str, Frame]]:
-        """The measured state, the measured DBP PSD and the advice that go with a prediction."""
-        out: list[tuple[str, Frame]] = []
-        at = frame_time(response)
+        """The advice that goes with a prediction."""
         header = dict(response.header)
-        window = self._window(at)  # read once, for the measured state and the DBP PSD
-        m = self.measure(at, (float(response.axis[0]), float(response.axis[-1])), window)  # the prediction's band
-        if m is not None:
-            out.append(("measured_state", state_frame(
-                "measured_state", header, eta_n=m.eta_n, eta=m.eta, dbp_mean=m.dbp_mean, dbp_std=m.dbp_std, speed=m.speed,
-                torque=m.torque, omega=m.omega, slip=m.slip, samples=m.samples, window=self.config.values["measured_window"],
-                predicted_eta_n=float(predicted.eta_n))))
-            psd = self.measured_psd(at, window)
-            if psd is not None and psd[0].size >= 2:
-                out.append(("measured_dbp_psd", table_frame("measured_dbp_psd", header, psd[0][1:], psd_dbp=psd[1][1:])))
-        a = self.advise(response, self.last["slip"], self.last["torque"])
+        a = self.advise(response, self.last["slip"], self.last["torque"]) if self.last else None
+        if a is None:
+            return []
         low, high = a.resonance_speed_band or (0.0, 0.0)
-        out.append(("advice", state_frame(
+        return [("advice", state_frame(
             "advice", header, optimum_slip=a.optimum_slip, eta_n_at_optimum_slip=a.eta_n_at_optimum_slip,
             best_pressure=a.best_pressure, eta_n_at_best_pressure=a.eta_n_at_best_pressure, eta_n_now=a.eta_n_now,
             eta_n_gain=a.eta_n_gain, resonance_speed_low=low, resonance_speed_high=high,
-            dominant_wavelength=a.dominant_wavelength)))
+            dominant_wavelength=a.dominant_wavelength))]
+
+    def ticks_until(self, now: float) -> list[float]:
+        """The measured_rate ticks [s] due by ``now`` that have not run yet (all multiples of the
+        period, so that a live timer and an offline replay tick at the same times)."""
+        period = 1.0 / self.config.values["measured_rate"]
+        latest = math.floor(now / period + 1e-9) * period
+        if self.last_tick is not None and latest < self.last_tick:
+            self.last_tick = None  # the clock went back (a replay loop)
+        if self.last_tick is None:
+            self.last_tick = latest
+            return [latest]
+        due = []
+        t = self.last_tick + period
+        while t <= latest + 1e-9 and len(due) < 1000:
+            due.append(t)
+            t += period
+        if due:
+            self.last_tick = due[-1]
+        return due
+
+    def measured_frames(self, tick: float) -> list[tuple[str, Frame]]:
+        """Measured state and DBP PSD over the ``measured_window`` before ``tick`` − MEASURED_LAG
+        (nothing without drawbar, wheel and odom readings there): independent of response frames."""
+        end = tick - MEASURED_LAG
+        window = self._window(end)
+        band = (self.config.values["band_low"], self.config.values["band_high"]) if "band_low" in self.config.values else (0.1, 20.0)
+        m = self.measure(end, band, window)
+        if m is None:
+            return []
+        sec = math.floor(tick)
+        header = new_header(stamp_sec=sec, stamp_nanosec=int(round((tick - sec) * 1e9)) % 1_000_000_000,
+                            sequence=self.measured_sequence, speed=m.speed,
+                            inflation_pressure=self._measured_pressure())
+        self.measured_sequence += 1
+        predicted = self._prediction_at(end)
+        out = [("measured_state", state_frame(
+            "measured_state", header, eta_n=m.eta_n, eta=m.eta, dbp_mean=m.dbp_mean, dbp_std=m.dbp_std, speed=m.speed,
+            torque=m.torque, omega=m.omega, slip=m.slip, samples=m.samples, window=self.config.values["measured_window"],
+            predicted_eta_n=float("nan") if predicted is None else predicted))]
+        psd = self.measured_psd(end, window)
+        if psd is not None and psd[0].size >= 2:
+            out.append(("measured_dbp_psd", table_frame("measured_dbp_psd", header, psd[0][1:], psd_dbp=psd[1][1:])))
         return out
+
+    def _measured_pressure(self) -> float:
+        if self.last:
+            return float(self.last["header"]["inflation_pressure"])
+        return float(self.config.values["inflation_pressure"])
+
+    def _prediction_at(self, at: float) -> float | None:
+        """η_n of the newest prediction whose window ends at or before ``at``."""
+        if self.last is None or frame_time_of(self.last["header"]) > at + 1e-9:
+            return None
+        return float(self.last["prediction"].eta_n)
+

@@ -59,7 +59,7 @@ def test_live_replay_gives_the_offline_eta_n_series(short_bag):
         graph.spin_for(1.0)
         assert proc.returncode == 0, proc.stderr.read()
         live = {int(s.header["sequence"]): s for s in (frames.decode(m, "traction_state") for m in probe.received["traction/state"])}
-        measured = {int(s.header["sequence"]): s for s in (frames.decode(m, "measured_state") for m in probe.received["traction/measured_state"])}
+        measured = {s.stamp: s for s in (frames.decode(m, "measured_state") for m in probe.received["traction/measured_state"])}
         advice = {int(s.header["sequence"]): s for s in (frames.decode(m, "advice") for m in probe.received["traction/advice"])}
     finally:
         graph.close()
@@ -70,8 +70,15 @@ def test_live_replay_gives_the_offline_eta_n_series(short_bag):
         # Inputs are taken as they were at each window's stamp, so DDS delivery order cannot
         # change the answer: the live series is the offline one, to the last bit.
         assert got.values == est.state.values
-        assert measured[est.sequence].values == est.measured.values  # measured beside predicted, live too
         assert advice[est.sequence].values == est.advice.values
+    # The measured state ticks on its own timer (sim time live, bag time offline) at the same
+    # multiples of the period: every tick seen live is the offline one, to the last bit.
+    offline_measured = {m.stamp: m for m in offline.measured}
+    assert len(offline_measured) >= 7 and len(measured) >= len(offline_measured) - 2
+    for stamp, got in measured.items():
+        want = offline_measured[stamp].values
+        assert list(got.values) == list(want)
+        assert np.array_equal(list(got.values.values()), list(want.values()), equal_nan=True)  # NaN: no prediction yet
 
 
 def test_live_replay_loops_and_the_graph_survives_the_clock_jump(short_bag):

@@ -146,7 +146,7 @@ def test_measured_and_predicted_agree_on_the_sample_bags(replays):
         sigma = float(nonlinear_std(p.dbp_std, p.zdot_ms, float(state.recovery * state.damping / seg.speed)))
         shift = p.eta_n - float(efficiencies(p.dbp_mean, sigma, p.speed, p.torque, p.omega)[1])
         predicted = np.mean([e.eta_n for e in result.estimates])
-        measured = np.mean([e.measured.values["eta_n"] for e in result.estimates if e.measured is not None])
+        measured = np.mean([m.values["eta_n"] for m in result.measured])
         assert predicted - shift - 0.015 <= measured <= predicted + 0.015, run.name
 
 

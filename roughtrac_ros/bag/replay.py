@@ -47,7 +47,6 @@ class Estimate:
     sequence: int
     eta_n: float
     state: Frame
-    measured: Frame | None = None
     advice: Frame | None = None
     profile: Frame | None = None
 
@@ -62,6 +61,7 @@ class ReplayResult:
     """What a replay produced."""
 
     estimates: list[Estimate] = field(default_factory=list)
+    measured: list[Frame] = field(default_factory=list)  # measured_state frames, one per measured_rate tick with data
     messages: int = 0
     rejected: Counter = field(default_factory=Counter)
     dropped_readings: int = 0
@@ -73,9 +73,9 @@ class ReplayResult:
         """Road class, η_n mean and range, throughput."""
         eta = np.array([e.eta_n for e in self.estimates])
         classes = Counter(iso_letter(e.state.values["iso_class"]) for e in self.estimates)
-        measured = np.array([e.measured.values["eta_n"] for e in self.estimates if e.measured is not None])
+        measured = np.array([m.values["eta_n"] for m in self.measured])
         out: dict[str, Any] = {
-            "windows": len(self.estimates), "messages": self.messages,
+            "windows": len(self.estimates), "messages": self.messages, "measured_updates": len(self.measured),
             "measured_eta_n_mean": float(measured.mean()) if measured.size else math.nan,
             "road_class": classes.most_common(1)[0][0] if classes else "-", "classes": dict(classes),
             "eta_n_mean": float(eta.mean()) if eta.size else math.nan,
@@ -105,14 +105,19 @@ class Chain:
 
     TOPICS = ("range", "odom", "tyre_pressure", "joint_states", "drawbar")  # what the graph subscribes to
 
-    def feed(self, topic: str, msg: Any, now: float) -> list[tuple[str, Frame]] | None:
-        """One input message (a cdr.Reading or a full message) at time ``now`` [s]; the frames it produced."""
+    def feed(self, topic: str, msg: Any, now: float) -> list[tuple[str, Frame]]:
+        """One input message (a cdr.Reading or a full message) at time ``now`` [s]; the frames it
+        produced: the measured ticks due before it (as the node's timer would have run them), then
+        the chain's frames if it completed a profile window."""
+        out = [(frames.layout(name).topic, frame) for tick in self.efficiency.ticks_until(now)
+               for name, frame in self.efficiency.measured_frames(tick)]
         r = flat(topic, msg)
         try:
             if topic == "range":
                 frame = self.profile.on_range(r.stamp, float(r.range), float(r.min_range), float(r.max_range), now)
-                return None if frame is None else self._downstream(frame, now)
-            if topic == "odom":
+                if frame is not None:
+                    out += self._downstream(frame, now)
+            elif topic == "odom":
                 self.profile.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
                 self.efficiency.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
             elif topic == "drawbar":
@@ -123,15 +128,31 @@ class Chain:
                 self.envelope.on_pressure(float(r.fluid_pressure), now, r.stamp)
         except RoughtracError:
             self.rejected[topic] += 1  # a bad message is counted and skipped, as the nodes do
-        return None
+        return out
 
     def _downstream(self, profile: Frame, now: float) -> list[tuple[str, Frame]]:
-        enveloped = self.envelope.process(profile, now)
+        """The rest of the chain for one profile frame; a stage that refuses a frame counts it
+        under its input topic, as its node does, and the frame goes no further."""
+        out = [("roughness/profile_psd", profile)]
+        try:
+            enveloped = self.envelope.process(profile, now)
+        except RoughtracError:
+            self.rejected["profile_psd"] += 1
+            return out
         response = self.response.process(enveloped)
-        pred, state = self.efficiency.process(response, now)
-        out = [("roughness/profile_psd", profile), ("roughness/enveloped_psd", enveloped),
-               ("roughness/response_psd", response), ("traction/state", state)]
-        return out + [(frames.layout(name).topic, frame) for name, frame in self.efficiency.extras(response, pred)]
+        out += [("roughness/enveloped_psd", enveloped), ("roughness/response_psd", response)]
+        try:
+            pred, state = self.efficiency.process(response, now)
+        except RoughtracError:
+            self.rejected["response_psd"] += 1
+            return out
+        out.append(("traction/state", state))
+        try:
+            extras = self.efficiency.extras(response, pred)
+        except RoughtracError:
+            self.rejected["advice"] += 1
+            return out
+        return out + [(frames.layout(name).topic, frame) for name, frame in extras]
 
 
 class Progress:
@@ -170,6 +191,16 @@ def frame_message(store: Any, frame: Frame) -> Any:
     return build(store, "std_msgs/msg/Float64MultiArray", layout=layout, data=np.asarray(data, dtype=np.float64))
 
 
+def write_frames(writer: BagWriter, time_ns: int, produced: list[tuple[str, Frame]]) -> None:
+    """Write a chain's frames, with the Float64 η_n topics beside their states."""
+    for out_topic, frame in produced:
+        writer.write(f"/{out_topic}", OUTPUT_TOPICS[out_topic], time_ns, frame_message(writer.store, frame))
+        scalar = {"traction/state": "traction/eta_n", "traction/measured_state": "traction/measured_eta_n"}.get(out_topic)
+        if scalar is not None:
+            writer.write(f"/{scalar}", OUTPUT_TOPICS[scalar], time_ns,
+                         build(writer.store, "std_msgs/msg/Float64", data=float(frame.values["eta_n"])))
+
+
 def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, Any], progress: bool | None = None,
                    overwrite: bool = False) -> ReplayResult:
     """Run the chain over ``bag``; write frames and estimates to ``out`` (MCAP) unless None."""
@@ -187,19 +218,13 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
                 produced = chain.feed(topic, msg, time_ns * 1e-9)
                 if produced:
                     by_topic = dict(produced)
-                    state = by_topic["traction/state"]
-                    result.estimates.append(Estimate(time_ns, int(state.header["sequence"]), state.values["eta_n"], state,
-                                                     by_topic.get("traction/measured_state"), by_topic.get("traction/advice"),
-                                                     by_topic["roughness/profile_psd"]))
+                    state = by_topic.get("traction/state")
+                    if state is not None:
+                        result.estimates.append(Estimate(time_ns, int(state.header["sequence"]), state.values["eta_n"], state,
+                                                         by_topic.get("traction/advice"), by_topic["roughness/profile_psd"]))
+                    result.measured += [f for t, f in produced if t == "traction/measured_state"]
                     if writer is not None:
-                        for out_topic, frame in produced:
-                            writer.write(f"/{out_topic}", OUTPUT_TOPICS[out_topic], time_ns, frame_message(writer.store, frame))
-                        writer.write("/traction/eta_n", OUTPUT_TOPICS["traction/eta_n"], time_ns,
-                                     build(writer.store, "std_msgs/msg/Float64", data=float(state.values["eta_n"])))
-                        if "traction/measured_state" in by_topic:
-                            writer.write("/traction/measured_eta_n", OUTPUT_TOPICS["traction/measured_eta_n"], time_ns,
-                                         build(writer.store, "std_msgs/msg/Float64",
-                                               data=float(by_topic["traction/measured_state"].values["eta_n"])))
+                        write_frames(writer, time_ns, produced)
                 if i % 2000 == 0:
                     bar.update(i)
             result.messages = i + 1

@@ -1,29 +1,45 @@
-"""What every roughtrac node shares: declared and validated parameters, QoS, bad-frame
-accounting, stale inputs, /diagnostics, and a clean main()."""
+"""What every roughtrac node shares: declared and validated parameters, QoS, bad-input accounting,
+/diagnostics, a clean main(), and the two ways to run: a plain node that configures itself, or a
+managed (lifecycle) node that a vehicle stack's lifecycle manager brings up and down.
+
+A node class is its logic (a ``NodeLogic`` subclass: parameters, the stage it builds, the
+entities it creates, its diagnostics) mixed with one of the two runners, ``RoughtracNode`` or
+``ManagedRoughtracNode``. The logic never creates entities directly: it asks ``publisher``,
+``subscription`` and ``timer``, which guard callbacks and let the runner own their lifetime.
+"""
 
 from __future__ import annotations
 
 import collections
+import sys
 import time
 from typing import Any, Callable
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..frames import FrameError, layout
 from ..model.errors import RoughtracError
+from ..parameters import ALL as GRAPH_PARAMETERS
+from ..parameters import ROS_PARAMETERS, suggestion
 from .executor import LeanExecutor
 from .params import Spec, descriptor
+from .security import check_security
 
-# Frames: reliable so that no window is lost between stages; depth 10 absorbs a burst of a
-# second at 10 Hz without holding stale frames for long; volatile (late joiners want new data).
-FRAME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+# Frames: reliable so that no window is lost between stages; volatile (late joiners want new data).
+# Depth 100: a reliable writer keeps that many frames for repair, so at the default 10 frames/s a
+# link may be down or lossy for 10 s, and at 100 frames/s for 1 s, before a frame is lost
+# (README "QoS, and why": measured over a lossy link in benchmarks/bench_lossy_link.py).
+FRAME_DEPTH = 100
+FRAME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=FRAME_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 # Sensor inputs: best effort and volatile like the sensor-data profile, but deeper than its 5:
 # the measured efficiency needs every drawbar and wheel reading, and a busy executor (a window's
@@ -46,7 +62,7 @@ OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.E
 
 def stamp_of(msg: Any) -> float:
     """Header stamp [s] of a message (0 if unstamped)."""
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return float(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
 
 def topic(name: str) -> str:
@@ -74,127 +90,6 @@ class RateMeter:
         return (len(self._times) - 1) / max(self._times[-1] - self._times[0], 1e-9)
 
 
-class RoughtracNode(Node):
-    """A node whose parameters come from a spec table and are validated before every set."""
-
-    PARAMETERS: dict[str, Spec] = {}
-
-    def __init__(self, name: str, **kwargs: Any) -> None:
-        super().__init__(name, **kwargs)
-        self.p: dict[str, Any] = {}
-        for pname, spec in self.PARAMETERS.items():
-            value = self.declare_parameter(pname, spec.default, descriptor(spec, pname)).value
-            self.p[pname] = value
-        problem, built = self.validate(dict(self.p))
-        if problem:
-            raise RoughtracError(f"{self.get_name()}: invalid parameters: {problem}")
-        self._adopt(dict(self.p), built)
-        self.add_on_set_parameters_callback(self._on_set)
-        self.rejected: collections.Counter[str] = collections.Counter()
-        self.last_rejection = ""
-        self._diagnostics = self.publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        # Diagnostics report on the process, so they tick on a steady clock: on use_sim_time a replay
-        # loop moves ROS time backwards and a ROS-time timer would stall until it caught up.
-        self._diag_timer = self.create_timer(self.p["diagnostics_period"], self.publish_diagnostics,
-                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
-
-    # ---------------------------------------------------------------- parameters
-    def validate(self, values: dict[str, Any]) -> tuple[str, dict[str, Any]]:
-        """('', objects built from ``values``) or (why they are unusable, {})."""
-        for pname, spec in self.PARAMETERS.items():
-            if spec.choices is not None and values[pname] not in spec.choices:
-                return f"{pname} = {values[pname]!r} is not one of {', '.join(repr(c) for c in spec.choices)}", {}
-        try:
-            return "", self.build(values)
-        except (RoughtracError, OSError) as exc:
-            return str(exc), {}
-
-    def build(self, values: dict[str, Any]) -> dict[str, Any]:
-        """Construct, without side effects, the model objects ``values`` describe (as attributes to set)."""
-        return {}
-
-    stage: Any = None
-
-    def make_stage(self, config: Any) -> Any:
-        """The node's stage (roughtrac_ros.stages) for a built config; None for a node without one."""
-        return None
-
-    def configured(self) -> None:
-        """After new parameters: create the stage the first time, then hand it each new config."""
-        if self.stage is None:
-            self.stage = self.make_stage(self._config)
-        else:
-            self.stage.apply(self._config)
-
-    def _adopt(self, values: dict[str, Any], built: dict[str, Any]) -> None:
-        self.p = values
-        for name, obj in built.items():
-            setattr(self, name, obj)
-        self.configured()
-
-    def _on_set(self, params: list) -> SetParametersResult:
-        candidate = dict(self.p)
-        for param in params:
-            if param.name in candidate:
-                candidate[param.name] = param.value
-        reason, built = self.validate(candidate)
-        if reason:
-            self.get_logger().warn(f"parameter change refused: {reason}")
-            return SetParametersResult(successful=False, reason=reason)
-        self._adopt(candidate, built)
-        return SetParametersResult(successful=True)
-
-    # ---------------------------------------------------------------- helpers
-    def publisher(self, msg_type: Any, name: str, qos: QoSProfile = FRAME_QOS) -> Any:
-        """A publisher without rclpy's per-entity QoS event handlers (see NO_PUB_EVENTS)."""
-        return self.create_publisher(msg_type, name, qos, event_callbacks=NO_PUB_EVENTS)
-
-    def subscription(self, msg_type: Any, name: str, callback: Callable[[Any], None], qos: QoSProfile = FRAME_QOS) -> Any:
-        """A guarded subscription (bad messages are counted, not fatal) without event handlers."""
-        what = name.rsplit("/", 1)[-1]  # counted as e.g. "profile_psd", "odom"
-        return self.create_subscription(msg_type, name, self.guarded(what, callback), qos, event_callbacks=NO_SUB_EVENTS)
-
-    def now(self) -> float:
-        """Node clock [s] (ROS time: follows /clock with use_sim_time)."""
-        return self.get_clock().now().nanoseconds * 1e-9
-
-    def reject(self, what: str, exc: Exception) -> None:
-        """Count a dropped input and warn (rate-limited); the node carries on."""
-        self.rejected[what] += 1
-        self.last_rejection = f"{what}: {exc}"
-        self.get_logger().warn(f"dropped {what} (#{self.rejected[what]}): {exc}", throttle_duration_sec=WARN_EVERY)
-
-    def guarded(self, what: str, callback: Callable[[Any], None]) -> Callable[[Any], None]:
-        """Wrap a subscription callback so a bad message is rejected, never fatal."""
-
-        def run(msg: Any) -> None:
-            try:
-                callback(msg)
-            except (FrameError, RoughtracError, ValueError, TypeError) as exc:
-                self.reject(what, exc)
-
-        return run
-
-    # ---------------------------------------------------------------- diagnostics
-    def diagnostic_values(self) -> tuple[int, str, dict[str, Any]]:
-        """(level, message, key/values) for /diagnostics; subclasses extend."""
-        return OK, "running", {}
-
-    def publish_diagnostics(self) -> None:
-        """One DiagnosticStatus named after the fully qualified node name."""
-        level, message, values = self.diagnostic_values()
-        total = sum(self.rejected.values())
-        values = values | {"rejected_messages": total} | {f"rejected_{k}": v for k, v in self.rejected.items()}
-        if self.last_rejection:
-            values["last_rejection"] = self.last_rejection
-        status = DiagnosticStatus(level=level, name=f"roughtrac: {self.get_fully_qualified_name()}", message=message,
-                                  hardware_id=self.get_fully_qualified_name())
-        status.values = [KeyValue(key=k, value=_fmt(v)) for k, v in values.items()]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._diagnostics.publish(msg)
-
-
 def worst(*levels: int | bytes) -> bytes:
     """The most severe of DiagnosticStatus levels (bytes in rclpy)."""
     as_int = [lv[0] if isinstance(lv, (bytes, bytearray)) else int(lv) for lv in levels]
@@ -207,12 +102,319 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
-def spin_main(factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Run one node until SIGINT/SIGTERM; exit status 0 on a clean stop, 2 on bad parameters."""
-    rclpy.init(args=args)
+class NodeLogic:
+    """A node's logic, run by ``RoughtracNode`` or ``ManagedRoughtracNode`` (mixed in with rclpy's Node)."""
+
+    NAME = ""
+    PARAMETERS: dict[str, Spec] = {}
+    stage: Any = None
+    _config: Any = None
+
+    # -------------------------------------------------------------- for subclasses
+    def build(self, values: dict[str, Any]) -> dict[str, Any]:
+        """Construct, without side effects, the objects ``values`` describe (as attributes to set)."""
+        return {}
+
+    def check_live(self, built: dict[str, Any]) -> None:
+        """Raise RoughtracError if the new objects cannot work with the node's live inputs."""
+
+    def make_stage(self, config: Any) -> Any:
+        """The node's stage (roughtrac_ros.stages) for a built config; None for a node without one."""
+        return None
+
+    def create_interfaces(self) -> None:
+        """Create the node's publishers, subscriptions and timers (through the helpers below)."""
+
+    def reconfigured(self, old: dict[str, Any]) -> None:
+        """After a parameter set was adopted (``old``: the previous values)."""
+
+    def diagnostic_values(self) -> tuple[Any, str, dict[str, Any]]:
+        """(level, message, key/values) for /diagnostics."""
+        return OK, "running", {}
+
+    # -------------------------------------------------------------- set-up shared by both runners
+    def _core_init(self) -> None:
+        self.rejected: collections.Counter[str] = collections.Counter()
+        self.last_rejection = ""
+        self.active = False
+        self._entities: list[tuple[str, Any]] = []
+        self._timers: list[Any] = []
+        self._diag_timer: Any = None
+        self._diagnostics: Any = None
+        self.p = self._declare()
+        self.add_pre_set_parameters_callback(self._widen_integers)  # type: ignore[attr-defined]
+        self.add_on_set_parameters_callback(self._on_set)  # type: ignore[attr-defined]
+
+    def _declare(self) -> dict[str, Any]:
+        """Declare every parameter; overrides (-p, params files) are typed as rcl types them and an
+        integer for a double is taken as a double (users write ``speed:=5``)."""
+        overrides: dict[str, Parameter] = dict(getattr(self, "_parameter_overrides", {}))
+        values: dict[str, Any] = {}
+        for name, spec in self.PARAMETERS.items():
+            value = spec.default
+            if name in overrides:
+                value = spec.coerce(name, overrides[name].value)  # raises naming the parameter
+            self.declare_parameter(name, value, descriptor(spec, name), ignore_override=True)  # type: ignore[attr-defined]
+            values[name] = value
+        for name in sorted(set(overrides) - set(GRAPH_PARAMETERS) - ROS_PARAMETERS):
+            self.get_logger().warn(f"parameter {name!r} is not a roughtrac parameter: ignored{suggestion(name)}")  # type: ignore[attr-defined]
+        return values
+
+    def _widen_integers(self, params: list[Parameter]) -> list[Parameter]:
+        """A set of an integer to a double parameter becomes a double (rclpy would refuse the type)."""
+        out = []
+        for param in params:
+            spec = self.PARAMETERS.get(param.name)
+            if spec is not None and isinstance(spec.default, float) and param.type_ == Parameter.Type.INTEGER:
+                param = Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
+            out.append(param)
+        return out
+
+    def validate(self, values: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+        """('', objects built from ``values``) or (why they are unusable, {})."""
+        try:
+            for name, spec in self.PARAMETERS.items():
+                spec.coerce(name, values[name])
+            built = self.build(values)
+            self.check_live(built)
+            return "", built
+        except (RoughtracError, OSError) as exc:
+            return str(exc), {}
+
+    def _adopt(self, values: dict[str, Any], built: dict[str, Any]) -> None:
+        old, self.p = self.p, values
+        for name, obj in built.items():
+            setattr(self, name, obj)
+        if self.stage is None:
+            self.stage = self.make_stage(self._config)
+        else:
+            self.stage.apply(self._config)
+        if self._diag_timer is not None and old.get("diagnostics_period") != values.get("diagnostics_period"):
+            self._restart_diagnostics()
+        self.reconfigured(old)
+
+    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        candidate = dict(self.p)
+        for param in params:
+            if param.name in candidate:
+                candidate[param.name] = param.value
+        reason, built = self.validate(candidate)
+        if reason:
+            self.get_logger().warn(f"parameter change refused: {reason}")  # type: ignore[attr-defined]
+            return SetParametersResult(successful=False, reason=reason)
+        if self._config is None:  # a managed node not yet configured: the values wait for configure
+            self.p = candidate
+        else:
+            self._adopt(candidate, built)
+        return SetParametersResult(successful=True)
+
+    def _configure(self) -> str:
+        """Build from the parameters and create the entities; '' on success, else the reason."""
+        reason, built = self.validate(dict(self.p))
+        if reason:
+            return reason
+        self._adopt(dict(self.p), built)
+        self._diagnostics = self.publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self._restart_diagnostics()
+        self.create_interfaces()
+        return ""
+
+    def _release(self) -> None:
+        """Destroy every entity we created and forget the stage (parameters stay)."""
+        for kind, entity in reversed(self._entities):
+            try:
+                getattr(self, f"destroy_{kind}")(entity)
+            except Exception:  # noqa: BLE001 - already gone with the node or context
+                pass
+        self._entities.clear()
+        self._timers.clear()
+        self._diag_timer = self._diagnostics = None
+        self.stage, self._config = None, None
+
+    # -------------------------------------------------------------- entity helpers
+    def publisher(self, msg_type: Any, name: str, qos: QoSProfile = FRAME_QOS) -> Any:
+        """A publisher without rclpy's per-entity QoS event handlers (see NO_PUB_EVENTS)."""
+        pub = self._make_publisher(msg_type, name, qos)
+        self._entities.append(("publisher" if not isinstance(self, LifecycleNode) else "lifecycle_publisher", pub))
+        return pub
+
+    def _make_publisher(self, msg_type: Any, name: str, qos: QoSProfile) -> Any:
+        return self.create_publisher(msg_type, name, qos, event_callbacks=NO_PUB_EVENTS)  # type: ignore[attr-defined]
+
+    def subscription(self, msg_type: Any, name: str, callback: Callable[[Any], None], qos: QoSProfile = FRAME_QOS,
+                     frames: bool = False) -> Any:
+        """A guarded subscription (a bad message is counted, never fatal) without event handlers;
+        ``frames``: skipped while a managed node is inactive (sensor inputs keep the state fresh)."""
+        what = name.rsplit("/", 1)[-1]  # counted as e.g. "profile_psd", "odom"
+        run = self.guarded(what, callback)
+        if frames:
+            inner = run
+
+            def run(msg: Any) -> None:
+                if self.active:
+                    inner(msg)
+
+        sub = self.create_subscription(msg_type, name, run, qos, event_callbacks=NO_SUB_EVENTS)  # type: ignore[attr-defined]
+        self._entities.append(("subscription", sub))
+        return sub
+
+    def timer(self, period: float, callback: Callable[[], None], what: str, clock: Any = None) -> Any:
+        """A guarded timer that runs only while the node is active."""
+        run = self.guarded(what, lambda _=None: callback())
+        handle = self.create_timer(period, lambda: run(None), clock=clock)  # type: ignore[attr-defined]
+        if not self.active:
+            handle.cancel()
+        self._entities.append(("timer", handle))
+        self._timers.append(handle)
+        return handle
+
+    def drop(self, entity: Any) -> None:
+        """Destroy an entity made by the helpers above."""
+        for i, (kind, mine) in enumerate(self._entities):
+            if mine is entity:
+                del self._entities[i]
+                if entity in self._timers:
+                    self._timers.remove(entity)
+                getattr(self, f"destroy_{kind}")(entity)
+                return
+
+    def now(self) -> float:
+        """Node clock [s] (ROS time: follows /clock with use_sim_time)."""
+        return float(self.get_clock().now().nanoseconds * 1e-9)  # type: ignore[attr-defined]
+
+    def reject(self, what: str, exc: Exception) -> None:
+        """Count a dropped input and warn (rate-limited); the node carries on."""
+        self.rejected[what] += 1
+        self.last_rejection = f"{what}: {exc}"
+        self.get_logger().warn(f"dropped {what} (#{self.rejected[what]}): {exc}", throttle_duration_sec=WARN_EVERY)  # type: ignore[attr-defined]
+
+    def guarded(self, what: str, callback: Callable[[Any], None]) -> Callable[[Any], None]:
+        """Wrap a callback so that a bad input is rejected and counted, never fatal."""
+
+        def run(msg: Any) -> None:
+            try:
+                callback(msg)
+            except (FrameError, RoughtracError, ValueError, TypeError, ArithmeticError) as exc:
+                self.reject(what, exc)
+
+        return run
+
+    # -------------------------------------------------------------- diagnostics
+    def _restart_diagnostics(self) -> None:
+        if self._diag_timer is not None:
+            self.drop(self._diag_timer)
+        # Diagnostics report on the process, so they tick on a steady clock: on use_sim_time a replay
+        # loop moves ROS time backwards and a ROS-time timer would stall until it caught up.
+        self._diag_timer = self.timer(self.p["diagnostics_period"], self.publish_diagnostics, "diagnostics",
+                                      clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def publish_diagnostics(self) -> None:
+        """One DiagnosticStatus named after the fully qualified node name; a fault in gathering the
+        values is itself reported (ERROR), never fatal."""
+        try:
+            level, message, values = self.diagnostic_values()
+        except Exception as exc:  # noqa: BLE001 - diagnostics must report a fault, not become one
+            level, message, values = ERROR, f"diagnostics failed: {type(exc).__name__}: {exc}", {}
+        total = sum(self.rejected.values())
+        values = values | {"rejected_messages": total} | {f"rejected_{k}": v for k, v in self.rejected.items()}
+        if self.last_rejection:
+            values["last_rejection"] = self.last_rejection
+        name = self.get_fully_qualified_name()  # type: ignore[attr-defined]
+        status = DiagnosticStatus(level=level, name=f"roughtrac: {name}", message=message, hardware_id=name)
+        status.values = [KeyValue(key=k, value=_fmt(v)) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()  # type: ignore[attr-defined]
+        if self._diagnostics is not None:
+            self._diagnostics.publish(msg)
+
+
+class RoughtracNode(NodeLogic, Node):
+    """A plain node: configured and active from construction; bad parameters raise RoughtracError."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        Node.__init__(self, self.NAME, **kwargs)
+        self._core_init()
+        self.active = True
+        reason = self._configure()
+        if reason:
+            raise RoughtracError(f"{self.get_name()}: invalid parameters: {reason}")
+
+
+class ManagedRoughtracNode(NodeLogic, LifecycleNode):
+    """A lifecycle node: configure builds the stage and entities from the parameters (a bad one
+    fails the transition with the reason), activate starts publishing and the timers, deactivate
+    stops them keeping all state, cleanup and shutdown release everything."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        LifecycleNode.__init__(self, self.NAME, **kwargs)
+        self._core_init()
+
+    def _make_publisher(self, msg_type: Any, name: str, qos: QoSProfile) -> Any:
+        return self.create_lifecycle_publisher(msg_type, name, qos, event_callbacks=NO_PUB_EVENTS)
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        reason = self._configure()
+        if reason:
+            self.get_logger().error(f"configure refused: {reason}")
+            self._release()
+            return TransitionCallbackReturn.FAILURE
+        return super().on_configure(state)
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = True
+        for handle in self._timers:
+            handle.reset()
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        for handle in self._timers:
+            handle.cancel()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self._release()
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self._release()
+        return super().on_shutdown(state)
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+
+def managed_requested(argv: list[str]) -> tuple[bool, list[str]]:
+    """(True if ``--managed`` is among our own arguments, the arguments without it)."""
+    ours = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
+    if "--managed" in ours:
+        i = argv.index("--managed")
+        return True, argv[:i] + argv[i + 1:]
+    return False, argv
+
+
+def init_context(args: list[str] | None) -> None:
+    """rclpy.init, with a security request the middleware cannot honour refused in one line."""
+    check_security()
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # rclpy raises RCLError (not importable by a stable name) for bad args and security
+        raise RoughtracError(f"ROS 2 could not start: {str(exc).splitlines()[0]}") from None
+
+
+def spin_main(plain: type[Node], managed: type[Node] | None = None, args: list[str] | None = None) -> int:
+    """Run one node until SIGINT/SIGTERM; exit status 0 on a clean stop, 2 on bad parameters.
+    ``--managed`` (before --ros-args) runs the lifecycle variant, left unconfigured for a manager."""
+    argv = list(sys.argv if args is None else args)
+    use_managed, argv = managed_requested(argv)
     node = None
     try:
-        node = factory()
+        init_context(argv)
+        node = (managed if use_managed and managed is not None else plain)()
         rclpy.spin(node, executor=LeanExecutor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -1,5 +1,6 @@
 """efficiency_estimator: ``roughness/response_psd`` → E[DBP], σ_DBP, η, η_n on ``traction/eta_n``
-and ``traction/state``.
+and ``traction/state``; the measured efficiency from drawbar, joint_states and odom on its own
+timer; the advice on every road PSD.
 
 Slip and torque from ``joint_states`` (velocity [rad/s] and effort [N·m] of ``wheel_joint``; slip
 from the rolling radius, eq. 4.5) when fresh, else the ``slip`` and ``torque`` parameters
@@ -21,32 +22,51 @@ from .. import frames
 from ..model.errors import RoughtracError
 from ..pipeline import iso_letter, near_resonance, resonance_ratio
 from ..stages import EfficiencyStage, TyreConfig
-from .common import OK, SENSOR_QOS, WARN, RateMeter, RoughtracNode, spin_main, stamp_of, topic
-from .params import COMMON, ENVELOPE, OPERATING, TYRE
+from .common import OK, SENSOR_QOS, WARN, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode, spin_main, stamp_of, topic
+from .params import BAND, COMMON, ENVELOPE, OPERATING, TYRE
 
 
-class EfficiencyEstimator(RoughtracNode):
+class EfficiencyEstimatorLogic(NodeLogic):
     """Publishes the predicted nominal tractive efficiency of each response frame."""
 
-    PARAMETERS = TYRE | ENVELOPE | COMMON | OPERATING
+    NAME = "efficiency_estimator"
+    PARAMETERS = TYRE | ENVELOPE | BAND | COMMON | OPERATING
+    _measured_timer: Any = None
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__("efficiency_estimator", **kwargs)
+    def build(self, values: dict[str, Any]) -> dict[str, Any]:
+        last = self.stage.last if self.stage is not None else None
+        live = (last["header"]["inflation_pressure"],) if last else ()
+        return {"_config": TyreConfig.build(values, live)}
+
+    def make_stage(self, config: TyreConfig) -> Any:
+        return EfficiencyStage(config, self.get_logger().warn)  # type: ignore[attr-defined]
+
+    def create_interfaces(self) -> None:
         self.frames_in = RateMeter()
         self.eta_pub = self.publisher(Float64, "traction/eta_n")
         self.state_pub = self.publisher(Float64MultiArray, topic("traction_state"))
         self.measured_eta_pub = self.publisher(Float64, "traction/measured_eta_n")
         self.extra_pubs = {name: self.publisher(Float64MultiArray, topic(name)) for name in ("measured_state", "measured_dbp_psd", "advice")}
-        self.subscription(Float64MultiArray, topic("response_psd"), self._on_frame)
+        self.subscription(Float64MultiArray, topic("response_psd"), self._on_frame, frames=True)
         self.subscription(JointState, "joint_states", self._on_joints, SENSOR_QOS)
         self.subscription(WrenchStamped, "drawbar", self._on_drawbar, SENSOR_QOS)
         self.subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
+        self._restart_measured()
 
-    def build(self, values: dict[str, Any]) -> dict[str, Any]:
-        return {"_config": TyreConfig.build(values)}
+    def reconfigured(self, old: dict[str, Any]) -> None:
+        if self._measured_timer is not None and old.get("measured_rate") != self.p["measured_rate"]:
+            self._restart_measured()
 
-    def make_stage(self, config: TyreConfig) -> Any:
-        return EfficiencyStage(config, self.get_logger().warn)
+    def _restart_measured(self) -> None:
+        if self._measured_timer is not None:
+            self.drop(self._measured_timer)
+        # On the node clock (sim time on replay): the ticks are multiples of the period in that
+        # clock, as the offline replay ticks on bag time.
+        self._measured_timer = self.timer(1.0 / self.p["measured_rate"], self._on_measured_tick, "measured")
+
+    def _release(self) -> None:
+        super()._release()
+        self._measured_timer = None
 
     def _on_joints(self, msg: JointState) -> None:
         self.stage.on_joints(list(msg.name), list(msg.velocity), list(msg.effort), self.now(), stamp_of(msg))
@@ -64,21 +84,28 @@ class EfficiencyEstimator(RoughtracNode):
         pred, state = self.stage.process(frame, self.now())
         self.state_pub.publish(frames.encode(state))
         self.eta_pub.publish(Float64(data=float(pred.eta_n)))
-        # After η_n is out: the measured state and the advice never delay the prediction.
+        # After η_n is out: the advice never delays the prediction, and its failure never loses it.
         try:
             extras = self.stage.extras(frame, pred)
         except RoughtracError as exc:
-            self.reject("measured or advice", exc)
+            self.reject("advice", exc)
             return
         for name, extra in extras:
             self.extra_pubs[name].publish(frames.encode(extra))
-            if name == "measured_state":
-                self.measured_eta_pub.publish(Float64(data=float(extra.values["eta_n"])))
 
-    def diagnostic_values(self) -> tuple[bytes, str, dict[str, Any]]:
+    def _on_measured_tick(self) -> None:
+        for tick in self.stage.ticks_until(self.now()):
+            for name, extra in self.stage.measured_frames(tick):
+                self.extra_pubs[name].publish(frames.encode(extra))
+                if name == "measured_state":
+                    self.measured_eta_pub.publish(Float64(data=float(extra.values["eta_n"])))
+
+    def diagnostic_values(self) -> tuple[Any, str, dict[str, Any]]:
         stage = self.stage
         values: dict[str, Any] = {"frames_in": self.frames_in.count, "frame_rate_hz": self.frames_in.rate,
-                                  "joint_states_stale_events": stage.wheel.stale_events, "slip_clamped": stage.slip_clamped}
+                                  "joint_states_stale_events": stage.wheel.stale_events, "slip_refused": stage.slip_refused}
+        if stage.measured is not None:
+            values |= {"measured_eta_n": stage.measured.eta_n, "measured_dbp_std_n": stage.measured.dbp_std}
         if stage.last is None:
             return OK, "waiting for response_psd", values
         h, pred = stage.last["header"], stage.last["prediction"]
@@ -86,8 +113,7 @@ class EfficiencyEstimator(RoughtracNode):
                    "dbp_std_n": float(pred.dbp_std), "slip": float(pred.slip), "torque_nm": float(pred.torque),
                    "wheel_source": stage.last["wheel_source"], "iso_class": iso_letter(h["iso_class"])}
         if stage.measured is not None:
-            values |= {"measured_eta_n": stage.measured.eta_n, "measured_dbp_std_n": stage.measured.dbp_std,
-                       "predicted_minus_measured_eta_n": float(pred.eta_n) - stage.measured.eta_n}
+            values["predicted_minus_measured_eta_n"] = float(pred.eta_n) - stage.measured.eta_n
         if stage.advice is not None:
             a = stage.advice
             values |= {"advice_optimum_slip": a.optimum_slip, "advice_best_pressure_pa": a.best_pressure,
@@ -102,9 +128,17 @@ class EfficiencyEstimator(RoughtracNode):
         return OK, f"η_n {float(pred.eta_n):.3f} on class {iso_letter(h['iso_class'])}", values
 
 
+class EfficiencyEstimator(EfficiencyEstimatorLogic, RoughtracNode):
+    """The plain node."""
+
+
+class ManagedEfficiencyEstimator(EfficiencyEstimatorLogic, ManagedRoughtracNode):
+    """The lifecycle node."""
+
+
 def main(args: list[str] | None = None) -> int:
-    """Console script ``efficiency_estimator``."""
-    return spin_main(EfficiencyEstimator, args)  # None: rclpy reads sys.argv
+    """Console script ``efficiency_estimator`` (``--managed`` for the lifecycle node)."""
+    return spin_main(EfficiencyEstimator, ManagedEfficiencyEstimator, args)
 
 
 if __name__ == "__main__":

@@ -16,28 +16,35 @@ from std_msgs.msg import Float64MultiArray
 from .. import frames
 from ..pipeline import iso_letter
 from ..stages import EnvelopeStage, TyreConfig
-from .common import OK, SENSOR_QOS, WARN, RateMeter, RoughtracNode, spin_main, stamp_of, topic
+from .common import OK, SENSOR_QOS, WARN, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode, spin_main, stamp_of, topic
 from .params import COMMON, ENVELOPE, TYRE
 
 
-class EnvelopingFilter(RoughtracNode):
+class EnvelopingFilterLogic(NodeLogic):
     """Applies the tyre's enveloping filter to each profile PSD frame."""
 
+    NAME = "enveloping_filter"
     PARAMETERS = TYRE | ENVELOPE | COMMON
-
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__("enveloping_filter", **kwargs)
-        self.frames_in, self.frames_out = RateMeter(), RateMeter()
-        self.iso_class = -1.0
-        self.pub = self.publisher(Float64MultiArray, topic("enveloped_psd"))
-        self.subscription(Float64MultiArray, topic("profile_psd"), self._on_frame)
-        self.subscription(FluidPressure, "tyre_pressure", self._on_pressure, SENSOR_QOS)
+    iso_class = -1.0
 
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
-        return {"_config": TyreConfig.build(values)}
+        return {"_config": TyreConfig.build(values, self._live_pressures())}
+
+    def _live_pressures(self) -> tuple[float, ...]:
+        """The pressure in use now, from a fresh tyre_pressure reading (the tyre must work there)."""
+        if self.stage is None:
+            return ()
+        pressure, source = self.stage.current_pressure(self.now())
+        return (pressure,) if source == "topic" else ()
 
     def make_stage(self, config: TyreConfig) -> Any:
-        return EnvelopeStage(config, self.get_logger().warn)
+        return EnvelopeStage(config, self.get_logger().warn)  # type: ignore[attr-defined]
+
+    def create_interfaces(self) -> None:
+        self.frames_in, self.frames_out = RateMeter(), RateMeter()
+        self.pub = self.publisher(Float64MultiArray, topic("enveloped_psd"))
+        self.subscription(Float64MultiArray, topic("profile_psd"), self._on_frame, frames=True)
+        self.subscription(FluidPressure, "tyre_pressure", self._on_pressure, SENSOR_QOS)
 
     def _on_pressure(self, msg: FluidPressure) -> None:
         self.stage.on_pressure(msg.fluid_pressure, self.now(), stamp_of(msg))
@@ -49,7 +56,7 @@ class EnvelopingFilter(RoughtracNode):
         self.iso_class = frame.header["iso_class"]
         self.frames_out.tick()
 
-    def diagnostic_values(self) -> tuple[bytes, str, dict[str, Any]]:
+    def diagnostic_values(self) -> tuple[Any, str, dict[str, Any]]:
         pressure, source = self.stage.current_pressure(self.now())
         state = self.stage.config.tyre.at(float(pressure))
         kind = self.stage.config.envelope.kind
@@ -62,9 +69,17 @@ class EnvelopingFilter(RoughtracNode):
         return OK, f"enveloping ({kind}) at {pressure / 1e3:.1f} kPa", values
 
 
+class EnvelopingFilter(EnvelopingFilterLogic, RoughtracNode):
+    """The plain node."""
+
+
+class ManagedEnvelopingFilter(EnvelopingFilterLogic, ManagedRoughtracNode):
+    """The lifecycle node."""
+
+
 def main(args: list[str] | None = None) -> int:
-    """Console script ``enveloping_filter``."""
-    return spin_main(EnvelopingFilter, args)  # None: rclpy reads sys.argv
+    """Console script ``enveloping_filter`` (``--managed`` for the lifecycle node)."""
+    return spin_main(EnvelopingFilter, ManagedEnvelopingFilter, args)
 
 
 if __name__ == "__main__":

@@ -17,52 +17,56 @@ from sensor_msgs.msg import Range
 from std_msgs.msg import Float64MultiArray
 
 from .. import frames
-from ..model.errors import RoughtracError
 from ..pipeline import iso_letter
 from ..stages import ProfileConfig, ProfileStage
-from .common import OK, RANGE_QOS, SENSOR_QOS, WARN, RateMeter, RoughtracNode, spin_main, stamp_of, topic
+from .common import (OK, RANGE_QOS, SENSOR_QOS, WARN, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode,
+                     spin_main, stamp_of, topic)
 from .params import BAND, COMMON, OPERATING, PROFILE
 
 
-class ProfilePublisher(RoughtracNode):
+class ProfilePublisherLogic(NodeLogic):
     """Publishes profile PSD frames from a synthetic road, a profile file or a live ranger."""
 
+    NAME = "profile_publisher"
     PARAMETERS = PROFILE | BAND | COMMON | {"speed": OPERATING["speed"]}
-
-    def __init__(self, **kwargs: Any) -> None:
-        self._timer = None
-        self._range_sub = None
-        super().__init__("profile_publisher", **kwargs)
-        self.frames_out = RateMeter()
-        self.ranges_in = RateMeter()
-        self.pub = self.publisher(Float64MultiArray, topic("profile_psd"))
-        self.subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
-        self._restart_timer()
+    _source_timer: Any = None
+    _range_sub: Any = None
+    pub: Any = None
 
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
         return {"_config": ProfileConfig.build(values)}
 
     def make_stage(self, config: ProfileConfig) -> ProfileStage:
-        return ProfileStage(config, self.get_logger().warn)
+        return ProfileStage(config, self.get_logger().warn)  # type: ignore[attr-defined]
 
-    def configured(self) -> None:
-        restart = self.stage is not None
-        super().configured()
-        if restart:
-            self._restart_timer()  # source or rate may have changed
+    def create_interfaces(self) -> None:
+        self.frames_out = RateMeter()
+        self.ranges_in = RateMeter()
+        self.pub = self.publisher(Float64MultiArray, topic("profile_psd"))
+        self.subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
+        self._source_timer = self._range_sub = None
+        self._restart_source()
 
-    def _restart_timer(self) -> None:
-        """Timer for synthetic/file sources, the ranger subscription for 'range' (only what is used)."""
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-            self._timer = None
+    def reconfigured(self, old: dict[str, Any]) -> None:
+        if self.pub is not None and any(old.get(k) != self.p[k] for k in ("source", "publish_rate")):
+            self._restart_source()
+
+    def _restart_source(self) -> None:
+        """The timer for synthetic/file sources, the ranger subscription for 'range' (only what is used)."""
+        if self._source_timer is not None:
+            self.drop(self._source_timer)
+            self._source_timer = None
         if self.p["source"] != "range":
-            self._timer = self.create_timer(1.0 / self.p["publish_rate"], self._on_timer)
+            self._source_timer = self.timer(1.0 / self.p["publish_rate"], self._on_timer, "profile window")
             if self._range_sub is not None:
-                self.destroy_subscription(self._range_sub)
+                self.drop(self._range_sub)
                 self._range_sub = None
         elif self._range_sub is None:
             self._range_sub = self.subscription(Range, "range", self._on_range, RANGE_QOS)
+
+    def _release(self) -> None:
+        super()._release()
+        self._source_timer = self._range_sub = self.pub = None
 
     def _on_odom(self, msg: Odometry) -> None:
         v = msg.twist.twist.linear
@@ -70,22 +74,18 @@ class ProfilePublisher(RoughtracNode):
 
     def _on_range(self, msg: Range) -> None:
         self.ranges_in.tick()
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self._publish(self.stage.on_range(stamp, msg.range, msg.min_range, msg.max_range, self.now()))
+        self._publish(self.stage.on_range(stamp_of(msg), msg.range, msg.min_range, msg.max_range, self.now()))
 
     def _on_timer(self) -> None:
-        stamp = self.get_clock().now().to_msg()
-        try:
-            self._publish(self.stage.on_tick((stamp.sec, stamp.nanosec), self.now()))
-        except RoughtracError as exc:
-            self.reject("profile window", exc)
+        stamp = self.get_clock().now().to_msg()  # type: ignore[attr-defined]
+        self._publish(self.stage.on_tick((stamp.sec, stamp.nanosec), self.now()))
 
     def _publish(self, frame: frames.Frame | None) -> None:
         if frame is not None:
             self.pub.publish(frames.encode(frame))
             self.frames_out.tick()
 
-    def diagnostic_values(self) -> tuple[bytes, str, dict[str, Any]]:
+    def diagnostic_values(self) -> tuple[Any, str, dict[str, Any]]:
         stage = self.stage
         _, speed_source = stage.speed(self.now())
         values: dict[str, Any] = {
@@ -107,9 +107,17 @@ class ProfilePublisher(RoughtracNode):
         return level, message, values
 
 
+class ProfilePublisher(ProfilePublisherLogic, RoughtracNode):
+    """The plain node."""
+
+
+class ManagedProfilePublisher(ProfilePublisherLogic, ManagedRoughtracNode):
+    """The lifecycle node."""
+
+
 def main(args: list[str] | None = None) -> int:
-    """Console script ``profile_publisher``."""
-    return spin_main(ProfilePublisher, args)  # None: rclpy reads sys.argv
+    """Console script ``profile_publisher`` (``--managed`` for the lifecycle node)."""
+    return spin_main(ProfilePublisher, ManagedProfilePublisher, args)
 
 
 if __name__ == "__main__":

@@ -14,27 +14,28 @@ from std_msgs.msg import Float64MultiArray
 from .. import frames
 from ..pipeline import iso_letter, near_resonance, resonance_ratio
 from ..stages import ResponseStage, TyreConfig
-from .common import OK, WARN, RateMeter, RoughtracNode, spin_main, topic
+from .common import OK, WARN, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode, spin_main, topic
 from .params import COMMON, TYRE
 
 
-class TyreResponse(RoughtracNode):
+class TyreResponseLogic(NodeLogic):
     """Passes the enveloped profile through the tyre's vertical dynamics."""
 
+    NAME = "tyre_response"
     PARAMETERS = TYRE | COMMON
-
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__("tyre_response", **kwargs)
-        self.frames_in, self.frames_out = RateMeter(), RateMeter()
-        self.last_header: dict[str, float] | None = None
-        self.pub = self.publisher(Float64MultiArray, topic("response_psd"))
-        self.subscription(Float64MultiArray, topic("enveloped_psd"), self._on_frame)
+    last_header: dict[str, float] | None = None
 
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
-        return {"_config": TyreConfig.build(values)}
+        live = (self.last_header["inflation_pressure"],) if self.last_header else ()
+        return {"_config": TyreConfig.build(values, live)}
 
     def make_stage(self, config: TyreConfig) -> Any:
         return ResponseStage(config)
+
+    def create_interfaces(self) -> None:
+        self.frames_in, self.frames_out = RateMeter(), RateMeter()
+        self.pub = self.publisher(Float64MultiArray, topic("response_psd"))
+        self.subscription(Float64MultiArray, topic("enveloped_psd"), self._on_frame, frames=True)
 
     def _on_frame(self, msg: Float64MultiArray) -> None:
         frame = frames.decode(msg, "enveloped_psd")
@@ -43,7 +44,7 @@ class TyreResponse(RoughtracNode):
         self.last_header = frame.header
         self.frames_out.tick()
 
-    def diagnostic_values(self) -> tuple[bytes, str, dict[str, Any]]:
+    def diagnostic_values(self) -> tuple[Any, str, dict[str, Any]]:
         values: dict[str, Any] = {"frames_in": self.frames_in.count, "frames_out": self.frames_out.count,
                                   "frame_rate_hz": self.frames_in.rate}
         if self.last_header is None:
@@ -55,13 +56,21 @@ class TyreResponse(RoughtracNode):
         if ratio is not None:
             values["excitation_over_natural_frequency"] = ratio
         if near_resonance(ratio):
-            return WARN, f"near vertical resonance: V/λ = {ratio * fn:.2f} Hz, f_n = {fn:.2f} Hz", values
+            return WARN, f"near vertical resonance: V/λ = {ratio * fn:.2f} Hz, f_n = {fn:.2f} Hz", values  # type: ignore[operator]
         return OK, f"f_n {fn:.2f} Hz", values
 
 
+class TyreResponse(TyreResponseLogic, RoughtracNode):
+    """The plain node."""
+
+
+class ManagedTyreResponse(TyreResponseLogic, ManagedRoughtracNode):
+    """The lifecycle node."""
+
+
 def main(args: list[str] | None = None) -> int:
-    """Console script ``tyre_response``."""
-    return spin_main(TyreResponse, args)  # None: rclpy reads sys.argv
+    """Console script ``tyre_response`` (``--managed`` for the lifecycle node)."""
+    return spin_main(TyreResponse, ManagedTyreResponse, args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,42 @@
+"""Console scripts of the nodes: each checks for ROS 2 first, so that without the ROS extra a user
+reads what to install (one line, exit 2) instead of a ModuleNotFoundError traceback."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+from .model.errors import RoughtracError
+
+NODES = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator")
+
+
+def _launch(node: str) -> int:
+    from .cli.ros import require_ros
+
+    try:
+        require_ros(node)
+    except RoughtracError as exc:
+        print(f"roughtrac: error: {exc}", file=sys.stderr)
+        return 2
+    return int(importlib.import_module(f"roughtrac_ros.nodes.{node}").main() or 0)
+
+
+def profile_publisher() -> int:
+    """``profile_publisher``."""
+    return _launch("profile_publisher")
+
+
+def enveloping_filter() -> int:
+    """``enveloping_filter``."""
+    return _launch("enveloping_filter")
+
+
+def tyre_response() -> int:
+    """``tyre_response``."""
+    return _launch("tyre_response")
+
+
+def efficiency_estimator() -> int:
+    """``efficiency_estimator``."""
+    return _launch("efficiency_estimator")
