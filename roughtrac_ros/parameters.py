@@ -88,6 +88,7 @@ BAND = {
 COMMON = {
     "stale_timeout": Spec(0.5, "an input older than this falls back to its parameter [s]", 0.01, 3600.0),
     "diagnostics_period": Spec(1.0, "period of /diagnostics reports [s]", 0.05, 60.0),
+    "frame_depth": Spec(200, "history depth of the reliable frame and traction topics: frames a link may hold for repair [1] (read at start)", 1, 10000),
 }
 OPERATING = {
     "speed": Spec(5.0, "travel speed V [m/s] (fallback when odom is absent or stale)", *_range("speed")),

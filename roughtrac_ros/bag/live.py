@@ -14,6 +14,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from ..model.errors import RoughtracError
+from ..nodes.common import init_context
 from .io import BagError, BagReader, BagWriter, topic_key
 
 # Reliable so a subscriber that asks for it gets every message; best-effort subscribers
@@ -41,7 +42,7 @@ def replay_live(bag: str | Path, rate: float = 1.0, loop: bool = False, wait: fl
     with BagReader(bag, expected={}) as probe:
         topics = {c.topic: c.msgtype for c in probe.connections.values()}
     classes = {t: message_class(m) for t, m in topics.items()}
-    rclpy.init(args=["roughtrac"] + (ros_args or []))
+    init_context(["roughtrac"] + (ros_args or []))
     node = Node("roughtrac_replay")
     try:
         pubs = {t: node.create_publisher(cls, t, REPLAY_QOS) for t, cls in classes.items()}
@@ -65,6 +66,12 @@ def replay_live(bag: str | Path, rate: float = 1.0, loop: bool = False, wait: fl
         node.get_logger().info(f"replayed {bag} {passes} time(s)")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except BagError:
+        raise
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM shut the context down while a message was being published: a clean stop.
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -90,7 +97,7 @@ def _one_pass(bag: str | Path, pubs: dict[str, Any], clock: Any, rate: float) ->
 def record(topics: list[str], out: str | Path, storage: str = "mcap", duration: float | None = None, wait: float = 5.0,
            overwrite: bool = False, ros_args: list[str] | None = None) -> int:
     """Subscribe to ``topics`` and write what arrives to a bag; SIGINT/SIGTERM/``duration`` end it cleanly."""
-    rclpy.init(args=["roughtrac"] + (ros_args or []))
+    init_context(["roughtrac"] + (ros_args or []))
     node = Node("roughtrac_record")
     writer: BagWriter | None = None
     try:

@@ -4,6 +4,7 @@
 * ``road``: classify, iri, profile, fit-envelope
 * ``bags``: replay, report
 * ``ros``: run, record (rclpy, imported only when they run)
+* ``keystore``: keystore create (SROS2)
 
 Every bad argument or file ends in one line ``roughtrac: error: …`` and exit status 2; no
 traceback, NaN result or numpy warning reaches a user (set ROUGHTRAC_DEBUG=1 to see a traceback).
@@ -24,11 +25,11 @@ EXIT_BROKEN_PIPE = 141  # as a process ended by SIGPIPE: the reader stopped read
 
 def build_parser() -> Parser:
     """The full ``roughtrac`` argument parser."""
-    from . import bags, model, road, ros
+    from . import bags, keystore, model, road, ros
 
     parser = Parser(prog=PROG, description="Rough-terrain tractive efficiency of a pneumatic tyre (McGill thesis model).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
-    for family in (model, road, bags, ros):
+    for family in (model, road, bags, ros, keystore):
         family.register(sub)
     return parser
 

@@ -42,12 +42,18 @@ def number(option: str, low: float | None = None, high: float | None = None, uni
         too_low = low is not None and (value <= low if low_open else value < low)
         if too_low or (high is not None and value > high):
             left = "(" if low_open else "["
-            span = f"{left}{'-inf' if low is None else f'{low:g}'}, {'inf' if high is None else f'{high:g}'}]"
-            raise argparse.ArgumentTypeError(f"{option} must be in {span}{(' ' + unit) if unit else ''}, got {text}")
+            span = f"{left}{_shown(low, '-inf', integer)}, {_shown(high, 'inf', integer)}]"
+            raise argparse.ArgumentTypeError(f"{option} must be in {span}{(' ' + unit) if unit and unit != '1' else ''}, got {text}")
         return int(value) if integer else value
 
     parse.__name__ = option  # argparse names the type in its own messages
     return parse
+
+
+def _shown(bound: float | None, missing: str, integer: bool) -> str:
+    if bound is None:
+        return missing
+    return str(int(bound)) if integer else f"{bound:g}"
 
 
 def parameter_number(option: str, name: str, low_open: bool = False) -> Callable[[str], Any]:

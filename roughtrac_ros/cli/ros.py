@@ -53,4 +53,6 @@ def register(sub: Any) -> None:
     p.add_argument("--print-period", type=number("--print-period", 0.01, 3600.0, "s"), default=1.0,
                    help="seconds between printed η_n lines (default 1)")
     p.add_argument("--quiet", action="store_true", help="do not print η_n")
+    p.add_argument("--managed", action="store_true",
+                   help="run the lifecycle variants, unconfigured, for a lifecycle manager to bring up")
     p.set_defaults(func=ros_command("roughtrac_ros.nodes.graph", "cmd_run"))

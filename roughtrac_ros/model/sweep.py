@@ -61,12 +61,14 @@ def parse_road(spec: str) -> Road:
         return PowerLawRoad.from_class(check_class(text))
     parts = low.split(":")
     try:
-        if parts[0] == "sine" and len(parts) == 3:
-            return SineRoad(float(parts[1]), float(parts[2]))
-        if len(parts) == 2:
-            return PowerLawRoad(float(parts[0]), float(parts[1]), label=f"Go {float(parts[0]):g}, n {float(parts[1]):g}")
+        numbers = [float(x) for x in parts[1:]] if parts[0] == "sine" else [float(x) for x in parts]
     except ValueError:
-        pass
+        numbers = []
+    # The road's own checks (limits.py) name what is wrong with a value that parses.
+    if parts[0] == "sine" and len(numbers) == 2:
+        return SineRoad(numbers[0], numbers[1])
+    if parts[0] != "sine" and len(numbers) == 2:
+        return PowerLawRoad(numbers[0], numbers[1], label=f"Go {numbers[0]:g}, n {numbers[1]:g}")
     raise RoughtracError(
         f"unknown road {spec!r}: use smooth, A..H, very-good, average, very-poor, GO:N or sine:H:LAMBDA"
     )

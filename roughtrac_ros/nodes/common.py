@@ -35,12 +35,19 @@ from .params import Spec, descriptor
 from .security import check_security
 
 # Frames: reliable so that no window is lost between stages; volatile (late joiners want new data).
-# Depth 100: a reliable writer keeps that many frames for repair, so at the default 10 frames/s a
-# link may be down or lossy for 10 s, and at 100 frames/s for 1 s, before a frame is lost
-# (README "QoS, and why": measured over a lossy link in benchmarks/bench_lossy_link.py).
-FRAME_DEPTH = 100
-FRAME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=FRAME_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+# Depth 200: a reliable writer keeps that many frames for repair, so at 100 frames/s a link may be
+# down for a second and still have a second to repair before a frame is lost (at the default 10
+# frames/s, 20 s). Measured over a lossy link in benchmarks/bench_lossy_link.py (README "QoS").
+FRAME_DEPTH = 200
+
+
+def frame_qos(depth: int = FRAME_DEPTH) -> QoSProfile:
+    """The QoS of the PSD frames and traction topics (parameter ``frame_depth``, read at start)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+FRAME_QOS = frame_qos()
 # Sensor inputs: best effort and volatile like the sensor-data profile, but deeper than its 5:
 # the measured efficiency needs every drawbar and wheel reading, and a busy executor (a window's
 # PSD, an advice update) must not make the middleware drop them. Deepest for a 1 kHz ranger.
@@ -58,6 +65,7 @@ NO_PUB_EVENTS = PublisherEventCallbacks(use_default_callbacks=False)
 NO_SUB_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+_WARNED: set[str] = set()  # unknown parameter names already warned about in this process
 
 
 def stamp_of(msg: Any) -> float:
@@ -156,7 +164,8 @@ class NodeLogic:
                 value = spec.coerce(name, overrides[name].value)  # raises naming the parameter
             self.declare_parameter(name, value, descriptor(spec, name), ignore_override=True)  # type: ignore[attr-defined]
             values[name] = value
-        for name in sorted(set(overrides) - set(GRAPH_PARAMETERS) - ROS_PARAMETERS):
+        for name in sorted(set(overrides) - set(GRAPH_PARAMETERS) - ROS_PARAMETERS - _WARNED):
+            _WARNED.add(name)  # once per process: the composed graph's four nodes share their overrides
             self.get_logger().warn(f"parameter {name!r} is not a roughtrac parameter: ignored{suggestion(name)}")  # type: ignore[attr-defined]
         return values
 
@@ -232,16 +241,21 @@ class NodeLogic:
         self.stage, self._config = None, None
 
     # -------------------------------------------------------------- entity helpers
-    def publisher(self, msg_type: Any, name: str, qos: QoSProfile = FRAME_QOS) -> Any:
-        """A publisher without rclpy's per-entity QoS event handlers (see NO_PUB_EVENTS)."""
-        pub = self._make_publisher(msg_type, name, qos)
+    @property
+    def frame_qos(self) -> QoSProfile:
+        """The frame QoS at this node's ``frame_depth``."""
+        return frame_qos(int(self.p.get("frame_depth", FRAME_DEPTH)))
+
+    def publisher(self, msg_type: Any, name: str, qos: QoSProfile | None = None) -> Any:
+        """A publisher without rclpy's per-entity QoS event handlers (see NO_PUB_EVENTS); frame QoS by default."""
+        pub = self._make_publisher(msg_type, name, qos or self.frame_qos)
         self._entities.append(("publisher" if not isinstance(self, LifecycleNode) else "lifecycle_publisher", pub))
         return pub
 
     def _make_publisher(self, msg_type: Any, name: str, qos: QoSProfile) -> Any:
         return self.create_publisher(msg_type, name, qos, event_callbacks=NO_PUB_EVENTS)  # type: ignore[attr-defined]
 
-    def subscription(self, msg_type: Any, name: str, callback: Callable[[Any], None], qos: QoSProfile = FRAME_QOS,
+    def subscription(self, msg_type: Any, name: str, callback: Callable[[Any], None], qos: QoSProfile | None = None,
                      frames: bool = False) -> Any:
         """A guarded subscription (a bad message is counted, never fatal) without event handlers;
         ``frames``: skipped while a managed node is inactive (sensor inputs keep the state fresh)."""
@@ -254,7 +268,7 @@ class NodeLogic:
                 if self.active:
                     inner(msg)
 
-        sub = self.create_subscription(msg_type, name, run, qos, event_callbacks=NO_SUB_EVENTS)  # type: ignore[attr-defined]
+        sub = self.create_subscription(msg_type, name, run, qos or self.frame_qos, event_callbacks=NO_SUB_EVENTS)  # type: ignore[attr-defined]
         self._entities.append(("subscription", sub))
         return sub
 
@@ -419,7 +433,7 @@ def spin_main(plain: type[Node], managed: type[Node] | None = None, args: list[s
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RoughtracError as exc:
-        print(f"roughtrac: error: {exc}", flush=True)
+        print(f"roughtrac: error: {exc}", file=sys.stderr, flush=True)
         return 2
     except Exception:
         if rclpy.ok():

@@ -8,21 +8,22 @@ import time
 from typing import Any, TextIO
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: F401 (type of _drain)
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from .. import frames
 from ..model.errors import RoughtracError
 from ..pipeline import iso_letter
-from .common import FRAME_QOS, topic
-from .efficiency_estimator import EfficiencyEstimator
+from .common import FRAME_QOS, init_context, topic
+from .efficiency_estimator import EfficiencyEstimator, ManagedEfficiencyEstimator
+from .enveloping_filter import EnvelopingFilter, ManagedEnvelopingFilter
 from .executor import PoolExecutor
-from .enveloping_filter import EnvelopingFilter
-from .profile_publisher import ProfilePublisher
-from .tyre_response import TyreResponse
+from .profile_publisher import ManagedProfilePublisher, ProfilePublisher
+from .tyre_response import ManagedTyreResponse, TyreResponse
 
 NODES = (ProfilePublisher, EnvelopingFilter, TyreResponse, EfficiencyEstimator)
+MANAGED = (ManagedProfilePublisher, ManagedEnvelopingFilter, ManagedTyreResponse, ManagedEfficiencyEstimator)
 
 
 class TractionMonitor(Node):
@@ -54,13 +55,15 @@ class TractionMonitor(Node):
         )
 
 
-def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool = True, period: float = 1.0) -> int:
-    """Spin the composed graph until SIGINT/SIGTERM or ``duration`` seconds; 0 on a clean stop."""
-    rclpy.init(args=["roughtrac"] + ros_args)
+def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool = True, period: float = 1.0,
+              managed: bool = False) -> int:
+    """Spin the composed graph until SIGINT/SIGTERM or ``duration`` seconds; 0 on a clean stop.
+    ``managed``: the lifecycle nodes, left unconfigured for the vehicle's lifecycle manager."""
+    init_context(["roughtrac"] + ros_args)
     executor = PoolExecutor(num_threads=2)  # one per core: more threads only contend for the GIL
     nodes: list[Node] = []
     try:
-        nodes = [cls() for cls in NODES]
+        nodes = [cls() for cls in (MANAGED if managed else NODES)]
         if monitor:
             nodes.append(TractionMonitor(sys.stdout, period))
         for node in nodes:
@@ -103,4 +106,5 @@ def _drain(executor: MultiThreadedExecutor, timeout: float) -> None:
 
 def cmd_run(args: Any) -> int:
     """``roughtrac run`` (arguments parsed by the CLI)."""
-    return run_graph(args.ros_args, duration=args.duration, monitor=not args.quiet, period=args.print_period)
+    return run_graph(args.ros_args, duration=args.duration, monitor=not args.quiet, period=args.print_period,
+                     managed=args.managed)
