@@ -24,7 +24,10 @@ setup(
         # ROS 2 Jazzy from PyPI wheels; an apt-installed ROS provides these instead.
         "ros": ROS,
         "bags": ["rosbags>=0.11"],
-        "test": ["pytest>=7", "hypothesis>=6", "ros-jazzy-domain-coordinator", "colcon-common-extensions"],
+        "security": ["cryptography>=41"],
+        # The checks `make test` runs: pinned, so a new release's new rule never breaks CI by surprise.
+        "test": ["pytest>=7", "pytest-timeout>=2", "hypothesis>=6", "ros-jazzy-domain-coordinator", "colcon-common-extensions",
+                 "cryptography>=41", "mypy==2.4.1", "ruff==0.17.7", "types-PyYAML"],
     },
     zip_safe=True,
     maintainer="roughtrac developers",

@@ -130,6 +130,27 @@ class Frame:
         """(sec, nanosec) of the source stamp."""
         return int(self.header["stamp_sec"]), int(self.header["stamp_nanosec"])
 
+    @property
+    def rows(self) -> np.ndarray:
+        """The axis of a table frame (FrameError for a state vector)."""
+        if self.axis is None:
+            raise FrameError(f"{self.layout} is a state vector, not a table")
+        return self.axis
+
+    def column(self, name: str) -> np.ndarray:
+        """A column of a table frame."""
+        value = self.values[name]
+        if not isinstance(value, np.ndarray):
+            raise FrameError(f"{self.layout}: {name} is a field, not a column")
+        return value
+
+    def field(self, name: str) -> float:
+        """A field of a state vector."""
+        value = self.values[name]
+        if isinstance(value, np.ndarray):
+            raise FrameError(f"{self.layout}: {name} is a column, not a field")
+        return float(value)
+
 
 def new_header(**fields: float) -> dict[str, float]:
     """A header with every field present: given values, NaN for nullable ones, else 0."""
@@ -178,10 +199,10 @@ def to_arrays(frame: Frame) -> tuple[list[tuple[str, int, int]], int, np.ndarray
     h = len(defs.header)
     header = frame.header
     if lay.is_table:
-        rows, width = frame.axis.size, 1 + len(lay.columns)
+        rows, width = frame.rows.size, 1 + len(lay.columns)
         data = np.empty(h + rows * width)
         table = data[h:].reshape(rows, width)
-        table[:, 0] = frame.axis
+        table[:, 0] = frame.rows
         for i, c in enumerate(lay.columns, 1):
             table[:, i] = frame.values[c.name]
         dims = [(lay.dim_labels[0], rows, rows * width), (lay.dim_labels[1], width, width)]
@@ -275,30 +296,31 @@ def _check(frame: Frame, lay: Layout) -> None:
         raise FrameError(f"{lay.name}: stamp_nanosec {frame.header['stamp_nanosec']:g} outside [0, 1e9)")
     if not lay.is_table:
         for c in lay.columns:
-            value = frame.values[c.name]
+            value = frame.field(c.name)
             if not math.isfinite(value) and not (c.nullable and math.isnan(value)):
                 raise FrameError(f"{lay.name}: field {c.name} is {value!r}, must be finite" + (" or NaN" if c.nullable else ""))
         return
-    axis = frame.axis
+    axis = frame.rows
     if axis.ndim != 1 or axis.size < 2:
         raise FrameError(f"{lay.name}: needs at least 2 rows, got {axis.size}")
     if axis.size > defs.max_rows:
         raise FrameError(f"{lay.name}: {axis.size} rows, more than the {defs.max_rows} a frame may hold")
-    columns = [frame.values[c.name] for c in lay.columns]
+    columns = [frame.column(c.name) for c in lay.columns]
     # Every frame of every hop passes here: one cheap test of the whole table first (NaN fails
     # every comparison), and the fault is looked for only in a table that fails it.
     if ((axis[1:] > axis[:-1]).all() and 0.0 <= axis[0] and axis[-1] < math.inf
             and all(col.shape == axis.shape and 0.0 <= col.min() and col.max() < math.inf for col in columns)):
         return
+    axis_name = lay.axis.name if lay.axis is not None else "axis"
     if not np.all(np.isfinite(axis)):
-        raise FrameError(f"{lay.name}: {lay.axis.name} axis has a non-finite value")
+        raise FrameError(f"{lay.name}: {axis_name} axis has a non-finite value")
     if np.any(np.diff(axis) <= 0.0):
         i = int(np.flatnonzero(np.diff(axis) <= 0.0)[0])
-        raise FrameError(f"{lay.name}: {lay.axis.name} axis not strictly increasing at row {i + 1}")
+        raise FrameError(f"{lay.name}: {axis_name} axis not strictly increasing at row {i + 1}")
     if axis[0] < 0.0:
-        raise FrameError(f"{lay.name}: {lay.axis.name} axis starts below 0")
+        raise FrameError(f"{lay.name}: {axis_name} axis starts below 0")
     for c in lay.columns:
-        col = frame.values[c.name]
+        col = frame.column(c.name)
         if col.shape != axis.shape:
             raise FrameError(f"{lay.name}: column {c.name} has {col.size} rows, axis {axis.size}")
         if not np.all(np.isfinite(col)):

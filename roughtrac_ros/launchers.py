@@ -6,13 +6,15 @@ from __future__ import annotations
 import importlib
 import sys
 
-from .model.errors import RoughtracError
-
 NODES = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator")
 
 
 def _launch(node: str) -> int:
+    from .nodes.shutdown import install_stop_handlers
+
+    install_stop_handlers()  # first: a SIGTERM while rclpy imports is a clean stop, not a kill
     from .cli.ros import require_ros
+    from .model.errors import RoughtracError
 
     try:
         require_ros(node)

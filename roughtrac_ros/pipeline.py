@@ -19,7 +19,7 @@ from .model.errors import RoughtracError, positive
 from .model.profile import profile_rms
 from .model.psd import fit_power_law, spatial_psd
 from .model.response import FrequencyBand, trapezoid_weights, vertical_gain_sq
-from .model.road import PowerLawRoad, Road, SineRoad, SmoothRoad, TabulatedRoad
+from .model.road import PowerLawRoad, RandomRoad, Road, SineRoad, SmoothRoad, TabulatedRoad
 from .model.traction import OperatingPoint, Prediction, traction_from_response
 from .model.tyre import Tyre
 
@@ -34,7 +34,7 @@ LINE_HALF_WIDTH = 3  # bins either side of its peak that hold its power (Hann ma
 class RoadInfo:
     """What the profile stage knows about the road: a broadband PSD plus spectral lines."""
 
-    road: Road
+    road: SmoothRoad | RandomRoad  # a sine's line is in ``lines``: the road itself is smooth
     go: float = 0.0
     n: float = 0.0
     gd_n0: float = 0.0
@@ -129,19 +129,19 @@ def profile_frame(info: RoadInfo, speed: float, band: FrequencyBand, stamp: tupl
 def enveloped_frame(frame: Frame, tyre: Tyre, envelope: Envelope, pressure: float) -> Frame:
     """Stage 2: S_y2 = |H_E(Ω)|²·S_y1 at inflation pressure [Pa] (eqs. 3.2, 3.6)."""
     state = tyre.at(pressure)
-    gain = envelope.gain(frame.axis, state.half_contact, state.pressure)
+    gain = envelope.gain(frame.rows, state.half_contact, state.pressure)
     header = frame.with_header(inflation_pressure=pressure)
-    psd_y1 = frame.values["psd_y1"]
-    return table_frame("enveloped_psd", header, frame.axis, psd_y2=gain**2 * psd_y1, psd_y1=psd_y1)
+    psd_y1 = frame.column("psd_y1")
+    return table_frame("enveloped_psd", header, frame.rows, psd_y2=gain**2 * psd_y1, psd_y1=psd_y1)
 
 
 def response_frame(frame: Frame, tyre: Tyre) -> Frame:
     """Stage 3: S_z(f) = |H_z/y2|²·S_y2(f), f = VΩ, S(f) = S(Ω)/V (eqs. 2.3-2.4, 4.33); S_y1(Ω) rides along."""
     speed = float(positive("frame speed", frame.header["speed"], "m/s"))
     state = tyre.at(float(positive("frame inflation pressure", frame.header["inflation_pressure"], "Pa")))
-    f = frame.axis * speed
-    s_z = vertical_gain_sq(f, state.natural_frequency, state.damping_ratio) * frame.values["psd_y2"] / speed
-    return table_frame("response_psd", dict(frame.header), f, psd_z=s_z, psd_y1=frame.values["psd_y1"])
+    f = frame.rows * speed
+    s_z = vertical_gain_sq(f, state.natural_frequency, state.damping_ratio) * frame.column("psd_y2") / speed
+    return table_frame("response_psd", dict(frame.header), f, psd_z=s_z, psd_y1=frame.column("psd_y1"))
 
 
 def traction(frame: Frame, tyre: Tyre, slip: float, torque: float | None) -> tuple[Prediction, Frame]:
@@ -149,12 +149,13 @@ def traction(frame: Frame, tyre: Tyre, slip: float, torque: float | None) -> tup
     speed, pressure = frame.header["speed"], frame.header["inflation_pressure"]
     op = OperatingPoint(pressure=pressure, speed=speed, slip=slip, torque=torque)
     state = tyre.at(pressure)
-    f = frame.axis
-    pred = traction_from_response(f, frame.values["psd_z"], trapezoid_weights(f), state, op)
+    f = frame.rows
+    pred = traction_from_response(f, frame.column("psd_z"), trapezoid_weights(f), state, op)
     header = frame.with_header(slip=slip, torque=float("nan") if torque is None else torque)
     out = state_frame(
-        "traction_state", header, eta_n=pred.eta_n, eta=pred.eta, dbp_mean=pred.dbp_mean, dbp_std=pred.dbp_std,
-        zdot_ms=pred.zdot_ms, speed=speed, slip=slip, torque=pred.torque, omega=pred.omega,
+        "traction_state", header, eta_n=float(pred.eta_n), eta=float(pred.eta), dbp_mean=float(pred.dbp_mean),
+        dbp_std=float(pred.dbp_std), zdot_ms=float(pred.zdot_ms), speed=speed, slip=slip, torque=float(pred.torque),
+        omega=float(pred.omega),
         inflation_pressure=pressure, iso_class=frame.header["iso_class"],
     )
     return pred, out

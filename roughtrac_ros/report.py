@@ -12,8 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from .bag.replay import ReplayResult, replay_offline
+from .bag.replay import Estimate, ReplayResult, replay_offline
 from .model.advice import road_of_frame
+from .model.errors import RoughtracError
+from .model.road import Road
 from .model.iso8608 import CLASSES, N0, WAVINESS, class_limits
 from .model.traction import OperatingPoint, predict
 from .stages import TyreConfig, frame_time as frame_seconds
@@ -42,8 +44,8 @@ def psd_plot(result: ReplayResult) -> str:
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 4.8), dpi=100)
     frames = [e.profile for e in result.estimates if e.profile is not None]
-    lo = min(float(f.axis[0]) for f in frames)
-    hi = max(float(f.axis[-1]) for f in frames)
+    lo = min(float(f.rows[0]) for f in frames)
+    hi = max(float(f.rows[-1]) for f in frames)
     span = np.logspace(np.log10(min(lo, N0 / 2)), np.log10(hi), 100)
     for i, letter in enumerate(CLASSES):
         low, high = class_limits(letter)
@@ -53,8 +55,8 @@ def psd_plot(result: ReplayResult) -> str:
                         color=("#f2f2f2", "#e2e2e2")[i % 2], zorder=0)
         ax.text(span[-1], np.sqrt(low * high) * (span[-1] / N0) ** -WAVINESS, f" {letter}", fontsize=8, va="center")
     for f in frames:
-        keep = f.values["psd_y1"] > 0
-        ax.loglog(f.axis[keep], f.values["psd_y1"][keep], lw=0.6, alpha=0.5, color="#1f77b4")
+        keep = f.column("psd_y1") > 0
+        ax.loglog(f.rows[keep], f.column("psd_y1")[keep], lw=0.6, alpha=0.5, color="#1f77b4")
     ax.set_xlabel("spatial frequency Ω [c/m]")
     ax.set_ylabel("road PSD S_y1 [m³]")
     ax.set_title(f"road PSD of {len(frames)} windows over the ISO 8608 classes", fontsize=10)
@@ -70,7 +72,7 @@ def eta_plot(result: ReplayResult) -> str:
     t0 = result.estimates[0].time
     t = np.array([e.time - t0 for e in result.estimates])
     ax.plot(t, [e.eta_n for e in result.estimates], "o-", label="predicted η_n (thesis model)")
-    measured = [(frame_seconds(m) - t0, m.values["eta_n"]) for m in result.measured]
+    measured = [(frame_seconds(m) - t0, m.field("eta_n")) for m in result.measured]
     if measured:
         ax.plot(*zip(*measured), "s--", label="measured η_n (drawbar, wheel, odom)")
     ax.set_xlabel("time in bag [s]")
@@ -81,11 +83,13 @@ def eta_plot(result: ReplayResult) -> str:
     return _png(fig)
 
 
-def _last_road(result: ReplayResult):
+def _last_road(result: ReplayResult) -> tuple[Estimate, Road]:
     last = result.estimates[-1]
-    h = last.state.header
-    road, _ = road_of_frame(last.profile.axis, last.profile.values["psd_y1"], last.profile.header["road_go"],
-                            last.profile.header["road_n"], h["speed"])
+    profile = last.profile
+    if profile is None:
+        raise RoughtracError("the last estimate has no profile frame")
+    road, _ = road_of_frame(profile.rows, profile.column("psd_y1"), profile.header["road_go"], profile.header["road_n"],
+                            last.state.header["speed"])
     return last, road
 
 
@@ -124,7 +128,7 @@ def resonance_map(result: ReplayResult, tyre_config: TyreConfig) -> str:
     last, road = _last_road(result)
     speeds = np.linspace(0.5, 10.0, 60)
     pressures = np.linspace(20e3, 400e3, 50)
-    eta = predict(road, OperatingPoint(pressures[:, None], speeds[None, :], last.state.values["slip"]),
+    eta = predict(road, OperatingPoint(pressures[:, None], speeds[None, :], last.state.field("slip")),
                   tyre_config.tyre, tyre_config.envelope).eta_n
     fig, ax = plt.subplots(figsize=(7.5, 4.6), dpi=100)
     mesh = ax.pcolormesh(speeds, pressures / 1e3, eta, shading="auto", cmap="viridis")
@@ -134,7 +138,7 @@ def resonance_map(result: ReplayResult, tyre_config: TyreConfig) -> str:
         fn = tyre_config.tyre.at(pressures).natural_frequency
         ax.plot(lam * fn, pressures / 1e3, "w--", label=f"V/λ = f_n (λ = {lam:.2f} m)")
         ax.legend(fontsize=8, loc="lower right")
-    ax.plot(last.state.values["speed"], last.state.values["inflation_pressure"] / 1e3, "r*", ms=12)
+    ax.plot(last.state.field("speed"), last.state.field("inflation_pressure") / 1e3, "r*", ms=12)
     ax.set_xlim(speeds[0], speeds[-1])
     ax.set_xlabel("speed [m/s]")
     ax.set_ylabel("inflation pressure [kPa]")

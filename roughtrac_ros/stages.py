@@ -231,6 +231,8 @@ class ProfileStage:
         speed, _ = self.speed(now)
         cfg = self.config
         if cfg.profile is None:
+            if cfg.road_info is None:
+                raise RoughtracError(f"source {cfg.values['source']!r} has no timer road")
             info = cfg.road_info
         else:
             heights, dx = cfg.profile
@@ -424,12 +426,12 @@ class EfficiencyStage:
     def advise(self, response: Frame, slip: float, torque: float | None) -> Advice:
         """Advice on the road of ``response``'s window (the S_y1 it carries) at its operating point."""
         h = response.header
-        psd_y1 = response.values["psd_y1"]
-        inputs = (self.config, response.axis.tobytes(), psd_y1.tobytes(), slip, torque,
+        psd_y1 = response.column("psd_y1")
+        inputs = (self.config, response.rows.tobytes(), psd_y1.tobytes(), slip, torque,
                   *(h[k] for k in ("speed", "inflation_pressure", "road_go", "road_n", "dominant_wavelength")))
         if self.advice is not None and self._advised is not None and _same(inputs, self._advised):
             return self.advice  # an unchanged road and operating point (an analytic source's every tick)
-        omega = response.axis / h["speed"]  # the response's rows are the profile's, at f = VΩ
+        omega = response.rows / h["speed"]  # the response's rows are the profile's, at f = VΩ
         road, band = road_of_frame(omega, psd_y1, h["road_go"], h["road_n"], h["speed"])
         v = self.config.values
         op = OperatingPoint(pressure=h["inflation_pressure"], speed=h["speed"], slip=slip, torque=torque)
@@ -488,7 +490,7 @@ class EfficiencyStage:
         if self.last_tick is None:
             self.last_tick = latest
             return [latest]
-        due = []
+        due: list[float] = []
         t = self.last_tick + period
         while t <= latest + 1e-9 and len(due) < 1000:
             due.append(t)

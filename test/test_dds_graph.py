@@ -97,11 +97,12 @@ def test_namespaced_graphs_do_not_interfere(two_graphs):
             for ns, p in probes.items()}
     assert len(seen["/front_left"]) == 1 and len(seen["/rear_right"]) == 1
     assert seen["/front_left"] != seen["/rear_right"]
-    topics = dict(graph.nodes[0].get_topic_names_and_types())
-    for ns in GRAPHS:
-        for t in ("roughness/profile_psd", "roughness/enveloped_psd", "roughness/response_psd", "traction/eta_n", "traction/state"):
-            assert f"{ns}/{t}" in topics
-    assert "/diagnostics" in topics
+    wanted = {f"{ns}/{t}" for ns in GRAPHS for t in ("roughness/profile_psd", "roughness/enveloped_psd",
+                                                     "roughness/response_psd", "traction/eta_n", "traction/state")}
+    wanted.add("/diagnostics")
+    # The graph's list of topics fills in as discovery data arrives, a little after the frames do.
+    graph.spin_until(lambda: wanted <= set(dict(graph.nodes[0].get_topic_names_and_types())), 10.0)
+    assert wanted <= set(dict(graph.nodes[0].get_topic_names_and_types()))
 
 
 def wait_for_nodes(namespace: str, names: tuple[str, ...], timeout: float = 30.0) -> bool:

@@ -37,6 +37,17 @@ class Reading:
     """The fields of one message the graph reads, flat; ``stamp`` is the header stamp [s]."""
 
     __slots__ = ("stamp", "range", "min_range", "max_range", "vx", "vy", "name", "velocity", "effort", "fluid_pressure", "force_x")
+    stamp: float
+    range: float
+    min_range: float
+    max_range: float
+    vx: float
+    vy: float
+    name: list[str]
+    velocity: list[float]
+    effort: list[float]
+    fluid_pressure: float
+    force_x: float
 
     def __init__(self, stamp: float, **fields: Any) -> None:
         self.stamp = stamp
@@ -129,7 +140,7 @@ READERS: dict[str, Callable[[bytes], Any]] = {
 }
 
 
-def fast_reader(msgtype: str, data: bytes) -> Callable[[bytes], Any] | None:
+def fast_reader(msgtype: str, data: bytes | memoryview) -> Callable[[bytes], Any] | None:
     """The fast reader of ``msgtype`` if the data is little-endian CDR, else None."""
     reader = READERS.get(msgtype)
     return reader if reader is not None and bytes(data[:2]) in LITTLE_ENDIAN_CDR else None

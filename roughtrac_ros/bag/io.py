@@ -135,8 +135,9 @@ def _metadata_layout(bag: Path) -> _Layout:
         meta = yaml.safe_load(meta_path.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
         storage = str(meta["storage_identifier"])
         names = [str(n) for n in meta["relative_file_paths"]]
-        topics = {str(t["topic_metadata"]["name"]): (str(t["topic_metadata"]["type"]), int(t["message_count"]))
-                  for t in meta["topics_with_message_count"] or []}
+        topics: dict[str, tuple[str, int | None]] = {
+            str(t["topic_metadata"]["name"]): (str(t["topic_metadata"]["type"]), int(t["message_count"]))
+            for t in meta["topics_with_message_count"] or []}
         start = int(meta["starting_time"]["nanoseconds_since_epoch"])
         duration = int(meta["duration"]["nanoseconds"])
         claimed = int(meta["message_count"])
@@ -269,7 +270,7 @@ class BagReader:
 
     def __init__(self, path: str | Path, expected: dict[str, str | None] | None = None) -> None:
         self.path = Path(path)
-        self.expected = expected if expected is not None else INPUT_TYPES
+        self.expected: dict[str, str | None] = dict(expected if expected is not None else INPUT_TYPES)
         if not self.path.exists():
             raise BagError(f"bag {self.path} does not exist")
         hint = _storage_hint(self.path)
@@ -422,9 +423,9 @@ class BagReader:
 
 def _zstd_decompress(data: bytes | memoryview) -> bytes:
     try:
-        from compression import zstd  # type: ignore[import-not-found]  # Python 3.14
+        from compression import zstd  # Python 3.14
     except ImportError:
-        from backports import zstd  # type: ignore[no-redef]
+        from backports import zstd
     return bytes(zstd.decompress(bytes(data)))
 
 

@@ -15,6 +15,7 @@ from rosgraph_msgs.msg import Clock
 
 from ..model.errors import RoughtracError
 from ..nodes.common import init_context
+from ..nodes.shutdown import stop_requested
 from .io import BagError, BagReader, BagWriter, topic_key
 
 # Reliable so a subscriber that asks for it gets every message; best-effort subscribers
@@ -35,6 +36,11 @@ def message_class(msgtype: str) -> Any:
 SETTLE = 0.2  # s after discovery before the first message
 
 
+def running() -> bool:
+    """Neither SIGINT/SIGTERM nor a context shutdown has asked us to stop."""
+    return rclpy.ok() and not stop_requested()
+
+
 def replay_live(bag: str | Path, rate: float = 1.0, loop: bool = False, wait: float = 3.0, ros_args: list[str] | None = None) -> int:
     """Publish ``bag`` at ``rate`` × recorded speed with /clock; ``loop`` restarts at the end."""
     if not rate > 0.0:
@@ -52,13 +58,13 @@ def replay_live(bag: str | Path, rate: float = 1.0, loop: bool = False, wait: fl
         # Every topic's subscribers first (up to `wait` s): starting when only some are matched lost
         # the first readings of the others (best effort), and with them whole profile windows.
         end = time.monotonic() + wait
-        while rclpy.ok() and time.monotonic() < end and not all(p.get_subscription_count() for p in pubs.values()):
+        while running() and time.monotonic() < end and not all(p.get_subscription_count() for p in pubs.values()):
             executor.spin_once(timeout_sec=0.05)
         settle = time.monotonic() + SETTLE
-        while rclpy.ok() and time.monotonic() < settle:
+        while running() and time.monotonic() < settle:
             executor.spin_once(timeout_sec=0.02)  # the readers' side of the match completes too
         passes = 0
-        while rclpy.ok():
+        while running():
             _one_pass(bag, pubs, clock, rate)
             passes += 1
             if not loop:
@@ -84,7 +90,7 @@ def _one_pass(bag: str | Path, pubs: dict[str, Any], clock: Any, rate: float) ->
         wall0 = time.monotonic()
         stamp = Clock()
         for con, time_ns, raw in reader.raw():
-            if not rclpy.ok():
+            if not running():
                 return
             delay = wall0 + (time_ns - start_ns) / 1e9 / rate - time.monotonic()
             if delay > 0:
@@ -106,7 +112,7 @@ def record(topics: list[str], out: str | Path, storage: str = "mcap", duration: 
         wanted = [node.resolve_topic_name(t) for t in topics]
         types: dict[str, str] = {}
         end = time.monotonic() + wait
-        while rclpy.ok() and len(types) < len(wanted) and time.monotonic() < end:
+        while running() and len(types) < len(wanted) and time.monotonic() < end:
             seen = dict(node.get_topic_names_and_types())
             types = {t: seen[t][0] for t in wanted if t in seen}
             executor.spin_once(timeout_sec=0.05)
@@ -127,7 +133,7 @@ def record(topics: list[str], out: str | Path, storage: str = "mcap", duration: 
 
             node.create_subscription(message_class(types[t]), t, take, qos, raw=True)
         stop = None if duration is None else time.monotonic() + duration
-        while rclpy.ok() and (stop is None or time.monotonic() < stop):
+        while running() and (stop is None or time.monotonic() < stop):
             executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -15,7 +15,7 @@ import struct
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator
+from typing import Iterator, TypeAlias
 
 import numpy as np
 
@@ -27,6 +27,7 @@ _U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
 _CHUNK_HEAD = struct.Struct("<QQQI")  # start time, end time, uncompressed size, uncompressed CRC
 _FOOTER = struct.Struct("<QQI")
 MESSAGE_HEAD = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
+Buffer: TypeAlias = bytes | memoryview | mmap.mmap
 
 
 class McapError(ValueError):
@@ -54,7 +55,7 @@ class Chunk:
     index: dict[int, np.ndarray] = field(default_factory=dict)  # channel → (log time, offset) rows, if indexed
 
 
-def _string(buf: bytes | memoryview, pos: int) -> tuple[str, int]:
+def _string(buf: Buffer, pos: int) -> tuple[str, int]:
     size = _U32.unpack_from(buf, pos)[0]
     end = pos + 4 + size
     if end > len(buf):
@@ -67,9 +68,9 @@ def _decompress(kind: str, data: bytes | memoryview, size: int) -> bytes:
         return bytes(data)
     if kind == "zstd":
         try:
-            from compression import zstd  # type: ignore[import-not-found]  # Python 3.14
+            from compression import zstd  # Python 3.14
         except ImportError:
-            from backports import zstd  # type: ignore[no-redef]  # rosbags depends on it
+            from backports import zstd  # rosbags depends on it
         return bytes(zstd.decompress(bytes(data)))
     if kind == "lz4":
         import lz4.frame
@@ -260,7 +261,7 @@ class McapFile:
             pos = end
 
 
-def _channel(buf: bytes | memoryview, pos: int) -> Channel:
+def _channel(buf: Buffer, pos: int) -> Channel:
     channel_id, schema_id = struct.unpack_from("<HH", buf, pos)
     topic, pos = _string(buf, pos + 4)
     encoding, _ = _string(buf, pos)
@@ -273,7 +274,7 @@ def seal(path: str | Path) -> None:
     path = Path(path)
     with path.open("r+b") as handle, mmap.mmap(handle.fileno(), 0) as buf:
         reader = McapFile.__new__(McapFile)
-        reader.path, reader.buf = path, buf  # type: ignore[assignment]
+        reader.path, reader.buf = path, buf
         reader.schemas, reader.channels, reader.channel_counts, reader.chunk_offsets = {}, {}, None, []
         reader.data_end, reader.data_crc, reader.summary_start = -1, 0, 0
         reader._read_summary()

@@ -72,8 +72,8 @@ class ReplayResult:
     def summary(self) -> dict[str, Any]:
         """Road class, η_n mean and range, throughput."""
         eta = np.array([e.eta_n for e in self.estimates])
-        classes = Counter(iso_letter(e.state.values["iso_class"]) for e in self.estimates)
-        measured = np.array([m.values["eta_n"] for m in self.measured])
+        classes = Counter(iso_letter(e.state.field("iso_class")) for e in self.estimates)
+        measured = np.array([m.field("eta_n") for m in self.measured])
         out: dict[str, Any] = {
             "windows": len(self.estimates), "messages": self.messages, "measured_updates": len(self.measured),
             "measured_eta_n_mean": float(measured.mean()) if measured.size else math.nan,
@@ -187,7 +187,7 @@ def frame_message(store: Any, frame: Frame) -> Any:
     """A rosbags std_msgs/Float64MultiArray of ``frame`` (the codec's wire layout)."""
     dims, offset, data = frames.to_arrays(frame)
     layout = build(store, "std_msgs/msg/MultiArrayLayout", data_offset=offset,
-                   dim=[build(store, "std_msgs/msg/MultiArrayDimension", label=l, size=s, stride=st) for l, s, st in dims])
+                   dim=[build(store, "std_msgs/msg/MultiArrayDimension", label=lab, size=s, stride=st) for lab, s, st in dims])
     return build(store, "std_msgs/msg/Float64MultiArray", layout=layout, data=np.asarray(data, dtype=np.float64))
 
 
@@ -198,7 +198,7 @@ def write_frames(writer: BagWriter, time_ns: int, produced: list[tuple[str, Fram
         scalar = {"traction/state": "traction/eta_n", "traction/measured_state": "traction/measured_eta_n"}.get(out_topic)
         if scalar is not None:
             writer.write(f"/{scalar}", OUTPUT_TOPICS[scalar], time_ns,
-                         build(writer.store, "std_msgs/msg/Float64", data=float(frame.values["eta_n"])))
+                         build(writer.store, "std_msgs/msg/Float64", data=float(frame.field("eta_n"))))
 
 
 def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, Any], progress: bool | None = None,
@@ -220,7 +220,7 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
                     by_topic = dict(produced)
                     state = by_topic.get("traction/state")
                     if state is not None:
-                        result.estimates.append(Estimate(time_ns, int(state.header["sequence"]), state.values["eta_n"], state,
+                        result.estimates.append(Estimate(time_ns, int(state.header["sequence"]), state.field("eta_n"), state,
                                                          by_topic.get("traction/advice"), by_topic["roughness/profile_psd"]))
                     result.measured += [f for t, f in produced if t == "traction/measured_state"]
                     if writer is not None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +27,7 @@ DROPOUT = 0.002  # share of ranger readings with no echo (reported beyond max_ra
 SENSOR_HEIGHT = 0.5  # m, ranger above the ground
 RANGE_LIMITS = (0.05, 2.0)  # m
 # The thesis's test surfaces (Table 7.2) and sine (0.04 m peak to peak, 0.8 m).
-SURFACES = {
+SURFACES: dict[str, PowerLawRoad | SineRoad] = {
     "flat": PowerLawRoad(6e-7, 1.5, label="flat"),
     "rough1": PowerLawRoad(6e-6, 1.6, label="rough1"),
     "rough2": PowerLawRoad(5e-5, 1.8, label="rough2"),
@@ -89,10 +90,10 @@ def write_run(run: Run, directory: Path, tyre: Tyre | None = None, overwrite: bo
     out = BagWriter(directory / run.name, run.storage, overwrite=overwrite)
     store = out.store
 
-    def make(topic_or_type: str, **fields: object) -> object:
+    def make(topic_or_type: str, **fields: object) -> Any:
         return build(store, INPUT_TYPES.get(topic_or_type, topic_or_type), **fields)
 
-    def header(t: float, frame: str):
+    def header(t: float, frame: str) -> tuple[Any, int]:
         ns = START_NS + int(round(t * 1e9))
         stamp = make("builtin_interfaces/msg/Time", sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
         return make("std_msgs/msg/Header", stamp=stamp, frame_id=frame), ns
@@ -106,8 +107,8 @@ def write_run(run: Run, directory: Path, tyre: Tyre | None = None, overwrite: bo
         t_sim = sim.t - sim.t[0]
         end = t_start + seg.duration
 
-        def at(series: np.ndarray, t: np.ndarray) -> np.ndarray:
-            return np.interp(t - t_start, t_sim, series)
+        def at(series: np.ndarray, t: float, t0: float = t_start, t_sim: np.ndarray = t_sim) -> float:
+            return float(np.interp(t - t0, t_sim, series))
 
         for t in _ticks(t_start, end, RATES["range"]):
             r = SENSOR_HEIGHT - at(sim.y1, t) + rng.normal(0.0, NOISE["range"])

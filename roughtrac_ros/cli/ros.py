@@ -29,6 +29,9 @@ def ros_command(module: str, name: str) -> Callable[[argparse.Namespace], int]:
     """A command whose module (and so rclpy) is imported only when it runs."""
 
     def call(args: argparse.Namespace) -> int:
+        from ..nodes.shutdown import install_stop_handlers
+
+        install_stop_handlers()  # before rclpy imports: a signal during start-up is a clean stop
         require_ros(f"roughtrac {args.command}")
         return int(getattr(importlib.import_module(module), name)(args))
 

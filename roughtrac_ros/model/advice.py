@@ -10,7 +10,7 @@ import numpy as np
 
 from .envelope import Envelope
 from .errors import RoughtracError, positive
-from .response import FrequencyBand, GridBand
+from .response import Band, GridBand
 from .road import Road, SineRoad, TabulatedRoad
 from .traction import OperatingPoint, predict
 from .tyre import Tyre
@@ -51,7 +51,7 @@ def advise(
     pressure_range: tuple[float, float],
     tyre: Tyre | None = None,
     envelope: Envelope | None = None,
-    band: FrequencyBand | GridBand | None = None,
+    band: Band | None = None,
     wavelength: float | None = None,
 ) -> Advice:
     """Optimum slip, best pressure in ``pressure_range`` [Pa] and the resonance speed band [m/s]."""
@@ -64,19 +64,21 @@ def advise(
     # Torque depends on slip; a torque measured at this slip says nothing of other slips, so the
     # slip sweep uses the thesis's torque-slip model (with a fixed torque η only falls with slip).
     by_slip = predict(road, OperatingPoint(pressure, speed, SLIPS), tyre, envelope, band)
-    i = int(np.argmax(by_slip.eta_n))
+    slip_eta = np.asarray(by_slip.eta_n)
+    i = int(np.argmax(slip_eta))
     pressures = np.linspace(lo, hi, PRESSURE_POINTS)
     by_pressure = predict(road, OperatingPoint(pressures, speed, slip, op.torque), tyre, envelope, band)
-    j = int(np.argmax(by_pressure.eta_n))
+    pressure_eta = np.asarray(by_pressure.eta_n)
+    j = int(np.argmax(pressure_eta))
     lam = dominant_wavelength(road) if wavelength is None else float(wavelength)
     resonance = None
     if lam > 0.0:
         v_res = lam * float(tyre.at(pressure).natural_frequency)  # V/λ = f_n
         resonance = (v_res * (1.0 - RESONANCE_BAND), v_res * (1.0 + RESONANCE_BAND))
     return Advice(
-        optimum_slip=float(SLIPS[i]), eta_n_at_optimum_slip=float(by_slip.eta_n[i]),
-        best_pressure=float(pressures[j]), eta_n_at_best_pressure=float(by_pressure.eta_n[j]),
-        eta_n_now=float(now.eta_n), eta_n_gain=float(by_pressure.eta_n[j] - now.eta_n),
+        optimum_slip=float(SLIPS[i]), eta_n_at_optimum_slip=float(slip_eta[i]),
+        best_pressure=float(pressures[j]), eta_n_at_best_pressure=float(pressure_eta[j]),
+        eta_n_now=float(now.eta_n), eta_n_gain=float(pressure_eta[j] - now.eta_n),
         resonance_speed_band=resonance, dominant_wavelength=lam,
     )
 

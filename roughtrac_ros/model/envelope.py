@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from .errors import RoughtracError
+from .errors import Numeric, RoughtracError
 from .limits import check
 from .psd import band_mask, spatial_psd
 
@@ -30,7 +30,7 @@ class Envelope:
         if self.b is not None:
             check("envelope constant b", self.b)
 
-    def gain(self, omega: np.ndarray, half_contact: np.ndarray, pressure: np.ndarray) -> np.ndarray:
+    def gain(self, omega: Numeric, half_contact: Numeric, pressure: Numeric) -> np.ndarray:
         """|H_E(Ω)| at spatial frequency [c/m] for half contact length d [m] and pressure [Pa]."""
         if self.kind == "rect":
             return np.abs(rectangular_gain(omega, half_contact))
@@ -40,17 +40,17 @@ class Envelope:
         return np.ones(np.broadcast(omega, half_contact).shape)
 
 
-def rectangular_gain(omega: np.ndarray, half_contact: np.ndarray) -> np.ndarray:
+def rectangular_gain(omega: Numeric, half_contact: Numeric) -> np.ndarray:
     """H_ER(Ω) = sin(2πΩd)/(2πΩd) of a contact patch of half length d [m] (eq. 3.2)."""
     return np.sinc(2.0 * np.asarray(omega) * np.asarray(half_contact))  # np.sinc(x) = sin(πx)/(πx)
 
 
-def exponential_gain(omega: np.ndarray, a: float | np.ndarray, b: float | np.ndarray) -> np.ndarray:
+def exponential_gain(omega: Numeric, a: Numeric, b: Numeric) -> np.ndarray:
     """H_EE(Ω) = 1/(1 + (Ω/a)^b) (eq. 3.6)."""
     return 1.0 / (1.0 + (np.asarray(omega) / a) ** b)
 
 
-def table_7_3_constants(pressure: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def table_7_3_constants(pressure: Numeric) -> tuple[np.ndarray, np.ndarray]:
     """Exponential constants (a [c/m], b) at pressure [Pa]: Table 7.3, linear in log P between its rows.
 
     The thesis measured only two pressures; between them we interpolate in log10 P and

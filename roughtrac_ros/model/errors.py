@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
+
+Numeric: TypeAlias = float | np.ndarray  # a number, or an array of them that broadcasts
 
 
 class RoughtracError(ValueError):
@@ -62,4 +64,4 @@ def as_scalar(value: np.ndarray) -> float | np.ndarray:
     return float(arr) if arr.ndim == 0 else arr
 
 
-__all__ = ["RoughtracError", "finite_array", "positive", "in_range", "as_scalar"]
+__all__ = ["Numeric", "RoughtracError", "finite_array", "positive", "in_range", "as_scalar"]

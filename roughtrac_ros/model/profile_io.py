@@ -52,7 +52,7 @@ def read_profile(path: str | Path, dx: float | None = None, units: str = "m", de
     if path.stat().st_size > MAX_BYTES:
         raise _fail(path, f"{path.stat().st_size / 2**20:.0f} MiB is more than the {MAX_BYTES >> 20} MiB a profile may hold")
     if path.suffix.lower() == ".npy":
-        table, notes = _read_npy(path), []
+        table, notes = _read_npy(path), list[str]()
         lines = None
     else:
         table, lines, notes = _read_text(path, decimal)

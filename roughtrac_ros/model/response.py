@@ -60,6 +60,9 @@ class GridBand:
         return trapezoid_weights(self.nodes)
 
 
+Band = FrequencyBand | GridBand  # what a prediction integrates over
+
+
 def trapezoid_weights(grid: np.ndarray) -> np.ndarray:
     """Weights [axis units] of the trapezoid rule on a strictly increasing ``grid``."""
     step = np.diff(grid)

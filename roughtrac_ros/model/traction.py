@@ -7,13 +7,14 @@ in one call.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Callable
 
 import numpy as np
 
 from .envelope import Envelope
-from .errors import RoughtracError, as_scalar, finite_array, in_range, positive
+from .errors import Numeric, RoughtracError, as_scalar, finite_array, in_range, positive
 from .limits import check
-from .response import FrequencyBand, enveloped_temporal_psd, response_psd, sine_response, velocity_variance
+from .response import Band, FrequencyBand, enveloped_temporal_psd, response_psd, sine_response, velocity_variance
 from .road import PowerLawRoad, Road, SineRoad, SmoothRoad, TabulatedRoad
 from .tyre import Tyre, TyreState
 
@@ -44,19 +45,19 @@ class OperatingPoint:
         return model_torque(self.slip) if self.torque is None else np.asarray(self.torque, dtype=float)
 
 
-def model_torque(slip: float | np.ndarray) -> np.ndarray:
+def model_torque(slip: Numeric) -> np.ndarray:
     """T(s) = T_max(1 − e^(−30 s)) + 20 N·m, the thesis program's torque-slip model."""
     s = in_range("slip", slip, 0.0, 1.0)
     return TORQUE_MAX * (1.0 - np.exp(-TORQUE_RATE * s)) + TORQUE_OFFSET
 
 
-def wheel_speed(speed: np.ndarray, rolling_radius: np.ndarray, slip: np.ndarray) -> np.ndarray:
+def wheel_speed(speed: Numeric, rolling_radius: Numeric, slip: Numeric) -> np.ndarray:
     """ω_T = V / (r_r (1 − s)) [rad/s] (eq. 4.6); s = 1 is rejected, not divided by."""
     s = in_range("slip", slip, 0.0, 1.0)
     return np.asarray(speed) / (np.asarray(rolling_radius) * (1.0 - s))
 
 
-def slip_from_wheel(speed: np.ndarray, rolling_radius: np.ndarray, omega: np.ndarray) -> np.ndarray:
+def slip_from_wheel(speed: Numeric, rolling_radius: Numeric, omega: Numeric) -> np.ndarray:
     """Slip s = (r_r ω − V)/(r_r ω) [1] (eq. 4.5), for a wheel turning forward."""
     omega = positive("wheel speed", omega, "rad/s")
     return (np.asarray(rolling_radius) * omega - np.asarray(speed)) / (np.asarray(rolling_radius) * omega)
@@ -66,14 +67,14 @@ def slip_from_wheel(speed: np.ndarray, rolling_radius: np.ndarray, omega: np.nda
 class DrawbarCoefficients:
     """J and the equivalent-linearisation parameters ε2 [N·s/m], ε3 [N/m] (eqs. 4.19, 4.26)."""
 
-    j: np.ndarray  # 1/m
-    smooth_mean: np.ndarray  # T/r_o + J·m·g [N]
-    damping_loss: np.ndarray  # ξ c_T / V [N·s²/m²]: multiplies E[ż²] in ε1
-    eps2: np.ndarray
-    eps3: np.ndarray
+    j: Numeric  # 1/m
+    smooth_mean: Numeric  # T/r_o + J·m·g [N]
+    damping_loss: Numeric  # ξ c_T / V [N·s²/m²]: multiplies E[ż²] in ε1
+    eps2: Numeric
+    eps3: Numeric
 
 
-def drawbar_coefficients(torque: np.ndarray, omega: np.ndarray, speed: np.ndarray, state: TyreState) -> DrawbarCoefficients:
+def drawbar_coefficients(torque: Numeric, omega: Numeric, speed: Numeric, state: TyreState) -> DrawbarCoefficients:
     """Coefficients of DBP(t) = T/r_o + J(mg + c_T ż + k_T z) − ξ c_T ż²/V (eq. 4.19)."""
     ro, c = state.outer_radius, state.damping
     j = (torque / (8.0 * ro**3) - state.recovery * c * omega**2 / (12.0 * speed)) * state.contact_coefficient**2  # eq. 4.19
@@ -97,18 +98,18 @@ def dbp_variance(f: np.ndarray, s_z: np.ndarray, weights: np.ndarray, coeff: Dra
 class Prediction:
     """Predicted traction at an operating point (fields are arrays for a sweep)."""
 
-    eta_n: np.ndarray  # eq. 4.36
-    eta: np.ndarray  # eq. 4.35
-    dbp_mean: np.ndarray  # N, eq. 4.26 ε1
-    dbp_std: np.ndarray  # N, eq. 5.8
-    zdot_ms: np.ndarray  # E[ż²], m²/s²
-    omega: np.ndarray  # rad/s
-    torque: np.ndarray  # N·m
-    natural_frequency: np.ndarray  # Hz
-    rolling_radius: np.ndarray  # m
-    pressure: np.ndarray  # Pa
-    speed: np.ndarray  # m/s
-    slip: np.ndarray  # 1
+    eta_n: Numeric  # eq. 4.36
+    eta: Numeric  # eq. 4.35
+    dbp_mean: Numeric  # N, eq. 4.26 ε1
+    dbp_std: Numeric  # N, eq. 5.8
+    zdot_ms: Numeric  # E[ż²], m²/s²
+    omega: Numeric  # rad/s
+    torque: Numeric  # N·m
+    natural_frequency: Numeric  # Hz
+    rolling_radius: Numeric  # m
+    pressure: Numeric  # Pa
+    speed: Numeric  # m/s
+    slip: Numeric  # 1
 
     def as_dict(self) -> dict[str, float | list]:
         """Plain floats (or lists) for JSON."""
@@ -119,7 +120,7 @@ class Prediction:
         return out
 
 
-def efficiencies(dbp_mean: np.ndarray, dbp_std: np.ndarray, speed: np.ndarray, torque: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def efficiencies(dbp_mean: Numeric, dbp_std: Numeric, speed: Numeric, torque: Numeric, omega: Numeric) -> tuple[Numeric, Numeric]:
     """(η, η_n) = (E[DBP]·V, (E[DBP] − σ)·V) / (T·ω) (eqs. 4.35, 4.36)."""
     power_in = torque * omega
     return dbp_mean * speed / power_in, (dbp_mean - dbp_std) * speed / power_in
@@ -141,7 +142,7 @@ def predict(
     op: OperatingPoint | None = None,
     tyre: Tyre | None = None,
     envelope: Envelope | None = None,
-    band: FrequencyBand | None = None,
+    band: Band | None = None,
 ) -> Prediction:
     """Predict E[DBP], σ_DBP, η and η_n on ``road`` (defaults: the thesis's ch. 5 case)."""
     op = op or OperatingPoint()
@@ -168,7 +169,7 @@ def predict(
     raise RoughtracError(f"unknown road description {road!r}")
 
 
-def _finish(state: TyreState, op: OperatingPoint, terms) -> Prediction:
+def _finish(state: TyreState, op: OperatingPoint, terms: Callable[[DrawbarCoefficients], tuple[Numeric, Numeric]]) -> Prediction:
     speed = np.asarray(op.speed, dtype=float)
     slip = np.asarray(op.slip, dtype=float)
     torque = op.drive_torque()
@@ -180,7 +181,7 @@ def _finish(state: TyreState, op: OperatingPoint, terms) -> Prediction:
     eta, eta_n = efficiencies(mean, std, speed, torque, omega)
     shape = np.broadcast(mean, std, eta_n, state.pressure, speed, slip).shape
 
-    def out(value: np.ndarray) -> float | np.ndarray:
+    def out(value: Numeric) -> Numeric:
         return float(value) if shape == () else as_scalar(np.broadcast_to(value, shape))
 
     return Prediction(

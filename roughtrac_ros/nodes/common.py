@@ -20,11 +20,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from ..frames import FrameError, layout
 from ..model.errors import RoughtracError
@@ -33,6 +33,7 @@ from ..parameters import ROS_PARAMETERS, suggestion
 from .executor import LeanExecutor
 from .params import Spec, descriptor
 from .security import check_security
+from .shutdown import install_stop_handlers, spin_until_stopped
 
 # Frames: reliable so that no window is lost between stages; volatile (late joiners want new data).
 # Depth 200: a reliable writer keeps that many frames for repair, so at 100 frames/s a link may be
@@ -274,7 +275,10 @@ class NodeLogic:
 
     def timer(self, period: float, callback: Callable[[], None], what: str, clock: Any = None) -> Any:
         """A guarded timer that runs only while the node is active."""
-        run = self.guarded(what, lambda _=None: callback())
+        def tick(_: Any) -> None:
+            callback()
+
+        run = self.guarded(what, tick)
         handle = self.create_timer(period, lambda: run(None), clock=clock)  # type: ignore[attr-defined]
         if not self.active:
             handle.cancel()
@@ -412,35 +416,39 @@ def managed_requested(argv: list[str]) -> tuple[bool, list[str]]:
 
 
 def init_context(args: list[str] | None) -> None:
-    """rclpy.init, with a security request the middleware cannot honour refused in one line."""
+    """rclpy.init without rclpy's signal handlers (see shutdown.py), with a security request the
+    middleware cannot honour refused in one line."""
+    install_stop_handlers()
     check_security()
     try:
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # rclpy raises RCLError (not importable by a stable name) for bad args and security
         raise RoughtracError(f"ROS 2 could not start: {str(exc).splitlines()[0]}") from None
 
 
-def spin_main(plain: type[Node], managed: type[Node] | None = None, args: list[str] | None = None) -> int:
+def spin_main(plain: Callable[[], Node], managed: Callable[[], Node] | None = None, args: list[str] | None = None) -> int:
     """Run one node until SIGINT/SIGTERM; exit status 0 on a clean stop, 2 on bad parameters.
     ``--managed`` (before --ros-args) runs the lifecycle variant, left unconfigured for a manager."""
     argv = list(sys.argv if args is None else args)
     use_managed, argv = managed_requested(argv)
     node = None
+    executor = None
     try:
         init_context(argv)
         node = (managed if use_managed and managed is not None else plain)()
-        rclpy.spin(node, executor=LeanExecutor())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        executor = LeanExecutor()
+        executor.add_node(node)
+        spin_until_stopped(executor)
     except RoughtracError as exc:
         print(f"roughtrac: error: {exc}", file=sys.stderr, flush=True)
         return 2
-    except Exception:
-        if rclpy.ok():
-            raise
-        # A signal shut the context down while a callback was publishing: that is the shutdown.
     finally:
+        # In this thread, with the context still valid: nothing else touches the node meanwhile.
+        if executor is not None and node is not None:
+            executor.remove_node(node)
         if node is not None:
             node.destroy_node()
+        if executor is not None:
+            executor.shutdown()
         rclpy.try_shutdown()
     return 0

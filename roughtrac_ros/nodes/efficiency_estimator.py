@@ -98,7 +98,7 @@ class EfficiencyEstimatorLogic(NodeLogic):
             for name, extra in self.stage.measured_frames(tick):
                 self.extra_pubs[name].publish(frames.encode(extra))
                 if name == "measured_state":
-                    self.measured_eta_pub.publish(Float64(data=float(extra.values["eta_n"])))
+                    self.measured_eta_pub.publish(Float64(data=float(extra.field("eta_n"))))
 
     def diagnostic_values(self) -> tuple[Any, str, dict[str, Any]]:
         stage = self.stage

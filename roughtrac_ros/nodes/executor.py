@@ -102,7 +102,12 @@ class LeanExecutor(SingleThreadedExecutor):
             for gc, _ in plan.entities["guards"]:
                 if gc._executor_triggered and self.can_execute(gc):
                     gc.trigger()  # triggered, no handler yet (a pass left early): wait on it again
-            left = -1 if timeout < 0 else 0 if timeout == 0 else max(0, deadline - time.monotonic_ns())
+            if timeout < 0:
+                left = -1  # wait for ever
+            elif timeout == 0 or deadline is None:
+                left = 0  # look, do not wait
+            else:
+                left = max(0, deadline - time.monotonic_ns())
             ready = self._wait(plan, left, fresh)
             if ready is None:
                 continue  # an entity was destroyed since the plan was made: gather again
@@ -138,8 +143,11 @@ class LeanExecutor(SingleThreadedExecutor):
             for waitable, _ in waiting["waitables"]:
                 waitable.__enter__()
                 entered.append(waitable)
-            self._context.handle.__enter__()
-            entered.append(self._context.handle)
+            context = self._context.handle
+            if context is None:
+                raise ExternalShutdownException()
+            context.__enter__()
+            entered.append(context)
         except InvalidHandle:
             self._plan = None
             self._release(entered)

@@ -8,7 +8,7 @@ import time
 from typing import Any, TextIO
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
@@ -16,6 +16,7 @@ from .. import frames
 from ..model.errors import RoughtracError
 from ..pipeline import iso_letter
 from .common import FRAME_QOS, init_context, topic
+from .shutdown import spin_until_stopped
 from .efficiency_estimator import EfficiencyEstimator, ManagedEfficiencyEstimator
 from .enveloping_filter import EnvelopingFilter, ManagedEnvelopingFilter
 from .executor import PoolExecutor
@@ -46,11 +47,11 @@ class TractionMonitor(Node):
         if now - self._last < self.period:
             return
         self._last = now
-        v, h = state.values, state.header
+        v, h = state.field, state.header
         print(
-            f"[{self.get_namespace().rstrip('/') or '/'}] seq {int(h['sequence']):5d}  class {iso_letter(v['iso_class'])}  "
-            f"V {v['speed']:5.2f} m/s  slip {v['slip']:.3f}  p {v['inflation_pressure'] / 1e3:6.1f} kPa  "
-            f"E[DBP] {v['dbp_mean']:7.1f} N  σ {v['dbp_std']:6.2f} N  η {v['eta']:.4f}  η_n {v['eta_n']:.4f}",
+            f"[{self.get_namespace().rstrip('/') or '/'}] seq {int(h['sequence']):5d}  class {iso_letter(v('iso_class'))}  "
+            f"V {v('speed'):5.2f} m/s  slip {v('slip'):.3f}  p {v('inflation_pressure') / 1e3:6.1f} kPa  "
+            f"E[DBP] {v('dbp_mean'):7.1f} N  σ {v('dbp_std'):6.2f} N  η {v('eta'):.4f}  η_n {v('eta_n'):.4f}",
             file=self.out, flush=True,
         )
 
@@ -68,18 +69,10 @@ def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool 
             nodes.append(TractionMonitor(sys.stdout, period))
         for node in nodes:
             executor.add_node(node)
-        end = None if duration is None else time.monotonic() + duration
-        while rclpy.ok() and (end is None or time.monotonic() < end):
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spin_until_stopped(executor, duration)
     except RoughtracError as exc:
         print(f"roughtrac: error: {exc}", file=sys.stderr, flush=True)
         return 2
-    except Exception:
-        if rclpy.ok():
-            raise
-        # A signal shut the context down while a callback was publishing: that is the shutdown.
     finally:
         # Detach the nodes before the executor stops, so no pending callback meets a destroyed node.
         for node in nodes:

@@ -16,11 +16,11 @@ def descriptor(spec: Spec, name: str) -> ParameterDescriptor:
         d.type = ParameterType.PARAMETER_BOOL
     elif isinstance(spec.default, int):
         d.type = ParameterType.PARAMETER_INTEGER
-        if spec.low is not None:
+        if spec.low is not None and spec.high is not None:
             d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
     elif isinstance(spec.default, float):
         d.type = ParameterType.PARAMETER_DOUBLE
-        if spec.low is not None:
+        if spec.low is not None and spec.high is not None:
             d.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
     else:
         d.type = ParameterType.PARAMETER_STRING
