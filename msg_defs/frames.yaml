@@ -105,3 +105,11 @@ layouts:
       - {name: resonance_speed_high, unit: m/s}
       - {name: dominant_wavelength, unit: m}
     doc: "what to change on this road: optimum slip, the best pressure in the configured range, the speed band of vertical resonance (0, 0 when the road has no periodic component)"
+  iri:
+    id: 8
+    topic: roughness/iri
+    fields:
+      - {name: iri, unit: m/km}
+      - {name: start, unit: m}
+      - {name: end, unit: m}
+    doc: "International Roughness Index (ASTM E1926) of a completed segment of the ranger profile: start and end along the profile since it (re)started; stamped with the reading that completed it"

@@ -114,7 +114,8 @@ PROFILE = {
     "publish_rate": Spec(10.0, "profile windows per second for synthetic and file sources [Hz]", 0.01, 1000.0),
     "window_length": Spec(20.0, "length of a profile window [m]", 0.1, 1e4),
     "window_overlap": Spec(0.75, "overlap of consecutive windows [1]", 0.0, 0.95),
-    "grid_dx": Spec(0.005, "distance grid of the ranger profile [m]", 1e-4, 1.0),
+    "grid_dx": Spec(0.005, "distance grid of the ranger profile [m]", 1e-4, 0.25),
+    "iri_segment": Spec(100.0, "length of an IRI segment of the ranger profile (ASTM E1926) [m]", 11.0, 1e4),
     "fit_low": Spec(0.0, "low edge of the Go, n fit band [c/m]; 0 = automatic", 0.0, 100.0),
     "fit_high": Spec(0.0, "high edge of the Go, n fit band [c/m]; 0 = automatic", 0.0, 1000.0),
 }

@@ -17,7 +17,10 @@ from .model import iso8608
 from .model.envelope import Envelope
 from .model.errors import RoughtracError, positive
 from .model.profile import profile_rms
-from .model.psd import fit_power_law, spatial_psd
+from .model.content_band import LEAKAGE_RATIO, NoContent, Spectrum, profile_spectrum
+from .model.octave import band_means, fixed_slope_level
+from .model.psd import PowerLawFit
+from .model.road_class import classify_spectrum
 from .model.response import FrequencyBand, trapezoid_weights, vertical_gain_sq
 from .model.road import PowerLawRoad, RandomRoad, Road, SineRoad, SmoothRoad, TabulatedRoad
 from .model.traction import OperatingPoint, Prediction, traction_from_response
@@ -26,8 +29,9 @@ from .model.tyre import Tyre
 RESONANCE_BAND = 0.15  # |V/λ − f_n| / f_n inside which we warn of vertical resonance
 
 
-LINE_EXCESS = 10.0  # a Welch bin this many times above the fit is a periodic component
-LINE_HALF_WIDTH = 3  # bins either side of its peak that hold its power (Hann main lobe and leakage)
+LINE_EXCESS = 10.0  # a Welch bin this many times above its neighbours' median is a periodic component
+LINE_HALF_WIDTH = 5  # bins either side of its peak that hold its power (the Blackman-Harris main lobe)
+LINE_SPAN = 12  # bins either side whose median is the broadband level around a line
 
 
 @dataclass(frozen=True)
@@ -62,42 +66,102 @@ def analytic_road_info(road: Road) -> RoadInfo:
     return RoadInfo(road)
 
 
+def line_bins(psd: np.ndarray, check: np.ndarray) -> tuple[int, np.ndarray] | None:
+    """(peak bin, mask) of a periodic component: the largest bin more than LINE_EXCESS above the
+    running median of its neighbours, or None. The mask holds its main lobe and, on either side,
+    the bins where the Hann estimate still disagrees with the Blackman-Harris ``check``: the line's
+    own leakage, which is no road."""
+    if psd.size < 4 * LINE_SPAN:
+        return None
+    logs = np.log(np.maximum(psd, 1e-300))
+    lnw = np.log(np.maximum(np.arange(psd.size, dtype=float), 0.5))
+    # A line stands above the broadband trend on both sides; a red spectrum's steep low end only
+    # looks like one against a flat level. So each candidate is judged against the log-log trend of
+    # the bins beyond its main lobe, carried back to it: on the right always, on the left where
+    # three bins of context exist.
+    med = np.median(np.lib.stride_tricks.sliding_window_view(logs, LINE_SPAN), axis=1)
+    k = np.arange(2, psd.size - LINE_HALF_WIDTH - LINE_SPAN - 1)
+    rough = logs[k] - med[k + LINE_HALF_WIDTH + 1]
+    candidates = [int(c) for c in k[rough > np.log(LINE_EXCESS)]
+                  if logs[c] >= logs[max(c - LINE_HALF_WIDTH, 2):c + LINE_HALF_WIDTH + 1].max()]
+
+    def trend(at: int, side: slice) -> float:
+        slope, icpt = np.polyfit(lnw[side], logs[side], 1)
+        return float(icpt + slope * lnw[at])
+
+    best, peak = np.log(LINE_EXCESS), -1
+    for c in candidates:
+        level = trend(c, slice(c + LINE_HALF_WIDTH + 1, c + LINE_HALF_WIDTH + 1 + LINE_SPAN))
+        if c - LINE_HALF_WIDTH - 2 >= 3:
+            level = max(level, trend(c, slice(max(2, c - LINE_HALF_WIDTH - LINE_SPAN), c - LINE_HALF_WIDTH)))
+        if logs[c] - level > best:
+            best, peak = logs[c] - level, c
+    if peak < 0:
+        return None
+    lo, hi = max(peak - LINE_HALF_WIDTH, 2), min(peak + LINE_HALF_WIDTH + 1, psd.size)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        leaky = np.abs(np.log(psd / check)) > np.log(LEAKAGE_RATIO)
+    while lo > 2 and leaky[lo - 1]:
+        lo -= 1
+    while hi < psd.size and leaky[hi]:
+        hi += 1
+    mask = np.zeros(psd.size, dtype=bool)
+    mask[lo:hi] = True
+    return peak, mask
+
+
+def _below_floor(spectrum: Spectrum, line: tuple[int, np.ndarray] | None, heights: np.ndarray) -> RoadInfo:
+    """A window whose broadband PSD is all sensor noise: a smooth road (and its periodic line, if
+    any). Its class is the w = 2 level of that floor, an upper bound of the road's roughness."""
+    omega, psd = spectrum.omega, spectrum.psd
+    keep = np.arange(omega.size) >= 2
+    lines: tuple[tuple[float, float], ...] = ()
+    if line is not None:
+        sel = line[1]
+        floor = float(np.median(psd[keep & ~sel]))
+        variance = float(np.sum(np.maximum(psd[sel] - floor, 0.0)) * (omega[1] - omega[0]))
+        lines = ((float(np.sum(omega[sel] * psd[sel]) / np.sum(psd[sel])), variance),)
+        keep &= ~sel
+    bound = fixed_slope_level(band_means(omega[keep], psd[keep], spectrum.dof_per_bin), iso8608.WAVINESS, iso8608.N0)
+    return RoadInfo(SmoothRoad(), gd_n0=bound, iso_class=iso8608.CLASSES.index(iso8608.classify(bound)),
+                    rms=profile_rms(heights), dominant_wavelength=1.0 / lines[0][0] if lines else 0.0, lines=lines)
+
+
 def measured_road_info(heights: np.ndarray, dx: float, fit_band: tuple[float, float] | None = None,
                        spacing: float | None = None) -> RoadInfo:
-    """Welch PSD of a profile window, its fit and class; the fit extends the PSD outside the measured band.
+    """Welch PSD of a profile window, its class and fit over the band it holds (content_band.py);
+    the fit extends the PSD outside that band.
 
-    A bin more than LINE_EXCESS above the fit is taken as a periodic component (a sine or a
-    washboard): its power over the main lobe becomes one spectral line and the broadband part
-    is interpolated across the gap, so the line keeps its variance wherever the band grid falls.
+    A bin more than LINE_EXCESS above its neighbours is a periodic component (a sine or a
+    washboard): its power over the main lobe becomes one spectral line and the broadband part is
+    fitted without it, so the line keeps its variance wherever the band grid falls.
     """
-    segment = max(64, heights.size // 4)
-    omega, psd = spatial_psd(heights, dx, segment=segment)
-    lo = 2.0 / (segment * dx)
-    # Up to a fifth of the sampling rate of what was really measured (resampled grids add nothing).
-    hi = min(0.2 / max(dx, spacing or 0.0), 10.0)
-    band = fit_band if fit_band and fit_band[0] > 0 else (lo, hi)
-    if not band[0] < band[1]:
-        raise RoughtracError(f"profile window too short for a fit band ({band[0]:g} ≥ {band[1]:g} c/m)")
-    keep = (omega >= band[0]) & (omega <= band[1])
-    om, ps = omega[keep], psd[keep]
-    fit = fit_power_law(om, ps, band)
+    spectrum = profile_spectrum(heights, dx)
+    # Above a quarter of the raw samples' rate, a resampled grid holds interpolation, not road.
+    ceiling = 0.25 / spacing if spacing and spacing > dx else None
+    line = line_bins(spectrum.psd, spectrum.check)
+    try:
+        result = classify_spectrum(spectrum, fit_band=fit_band if fit_band and fit_band[0] > 0 else None, ceiling=ceiling,
+                                   exclude=None if line is None else line[1])
+    except NoContent:
+        return _below_floor(spectrum, line, heights)
+    content = result.content
+    fit = PowerLawFit(go=result.go, n=result.n, band=(content.low, content.high), points=len(content.bands))
+    omega, psd = spectrum.omega, spectrum.psd
+    inside = (omega >= content.low) & (omega <= content.high)
     lines: tuple[tuple[float, float], ...] = ()
-    excess = ps / fit(om)
-    if excess.size and np.max(excess) > LINE_EXCESS:
-        peak = int(np.argmax(excess))
-        sel = slice(max(peak - LINE_HALF_WIDTH, 0), peak + LINE_HALF_WIDTH + 1)
+    if line is not None:
+        sel = line[1]
         step = omega[1] - omega[0]
-        variance = float(np.sum(np.maximum(ps[sel] - fit(om[sel]), 0.0)) * step)
-        centre = float(np.sum(om[sel] * ps[sel]) / np.sum(ps[sel]))
-        lines = ((centre, variance),)
-        mask = np.ones(om.size, dtype=bool)
-        mask[sel] = False
-        om, ps = om[mask], ps[mask]
-        fit = fit_power_law(om, ps, band)  # the continuum without the line
-    gd = iso8608.gd_n0(om, ps, band)
-    road = TabulatedRoad(om, ps, fit=fit, label="measured window")
-    return RoadInfo(road, go=fit.go, n=fit.n, gd_n0=gd, iso_class=iso8608.CLASSES.index(iso8608.classify(gd)),
-                    rms=profile_rms(heights), measured=band,
+        # The line's power: what its main lobe and leakage hold above the broadband fit.
+        variance = float(np.sum(np.maximum(psd[sel] - fit(omega[sel]), 0.0)) * step)
+        lines = ((float(np.sum(omega[sel] * psd[sel]) / np.sum(psd[sel])), variance),)
+        inside &= ~sel
+    if np.count_nonzero(inside) < 2:
+        raise RoughtracError("profile window holds fewer than 2 PSD bins of road content")
+    road = TabulatedRoad(omega[inside], psd[inside], fit=fit, label="measured window")
+    return RoadInfo(road, go=result.go, n=result.n, gd_n0=result.gd_n0, iso_class=iso8608.CLASSES.index(result.iso_class),
+                    rms=profile_rms(heights), measured=(content.low, content.high),
                     dominant_wavelength=1.0 / lines[0][0] if lines else 0.0, lines=lines)
 
 

@@ -161,7 +161,10 @@ def render(bag: str | Path, result: ReplayResult, values: dict[str, Any]) -> str
                ("advice", "Advice", advice_plot(result, config)), ("resonance", "Resonance map", resonance_map(result, config))]
     rows = [("road class (ISO 8608)", s["road_class"]), ("windows", s["windows"]),
             ("predicted η_n, mean (range)", f"{s['eta_n_mean']:.4f} ({s['eta_n_min']:.4f}–{s['eta_n_max']:.4f})"),
-            ("measured η_n, mean", "—" if np.isnan(s["measured_eta_n_mean"]) else f"{s['measured_eta_n_mean']:.4f}"),
+            ("measured η_n, mean", "—" if s["measured_eta_n_mean"] is None else f"{s['measured_eta_n_mean']:.4f}"),
+            ("IRI (ASTM E1926), mean", "— (no complete IRI segment)" if s["iri_mean"] is None else
+             f"{s['iri_mean']:.2f} m/km over {len(s['iri_segments'])} segment(s): "
+             + ", ".join(f"{g['start_m']:.0f}–{g['end_m']:.0f} m: {g['iri']:.2f}" for g in s["iri_segments"])),
             ("speed, pressure, slip (last window)", f"{last.state.values['speed']:.2f} m/s, "
              f"{last.state.values['inflation_pressure'] / 1e3:.1f} kPa, {last.state.values['slip'] * 100:.1f} %")]
     if adv:

@@ -27,6 +27,7 @@ from .model.profile import random_profile, sine_profile
 from .model.profile_io import load_profile
 from .model.response import FrequencyBand
 from .model.road import PowerLawRoad, Road, SineRoad, SmoothRoad
+from .model.iri import IriSegment, IriStream
 from .model.stream import ProfileStream
 from .model.traction import Prediction
 from .model.tyre import Tyre
@@ -189,16 +190,20 @@ class ProfileStage:
     def __init__(self, config: ProfileConfig, warn: Warn = lambda _: None) -> None:
         self.odom = Freshness("odom", "speed", warn)
         self.sequence = 0
+        self.iri_sequence = 0
         self.dropped_readings = 0
         self.info: RoadInfo | None = None
+        self.iri_history: collections.deque[IriSegment] = collections.deque(maxlen=100)
         self.apply(config)
 
     def apply(self, config: ProfileConfig) -> None:
-        """Adopt new parameters; the stream restarts only if its geometry changed."""
+        """Adopt new parameters; the stream (and the IRI) restart only if their geometry changed."""
         old = getattr(self, "config", None)
-        geometry = ("grid_dx", "window_length", "window_overlap")
+        geometry = ("grid_dx", "window_length", "window_overlap", "iri_segment")
         if old is None or any(old.values[k] != config.values[k] for k in geometry):
-            self.stream = ProfileStream(config.values["grid_dx"], config.values["window_length"], config.values["window_overlap"])
+            v = config.values
+            self.stream = ProfileStream(v["grid_dx"], v["window_length"], v["window_overlap"])
+            self.iri = IriStream(v["grid_dx"], v["iri_segment"])
         self.config = config
         self.cursor = 0.0
 
@@ -211,20 +216,31 @@ class ProfileStage:
         v = self.config.values
         return self.odom.get(now, v["stale_timeout"], v["speed"], at)
 
-    def on_range(self, stamp: float, value: float, low: float, high: float, now: float) -> Frame | None:
-        """One ranger reading (stamp [s], range [m], sensor limits [m]); a frame when a window completes."""
+    def on_range(self, stamp: float, value: float, low: float, high: float, now: float) -> list[tuple[str, Frame]]:
+        """One ranger reading (stamp [s], range [m], sensor limits [m]); the frames it completes:
+        a profile PSD when a window completes, an IRI when an IRI segment does."""
         if not math.isfinite(value) or value < low or value > high:
             self.dropped_readings += 1  # outside the sensor's range: not a height
-            return None
+            return []
         speed, _ = self.speed(now, stamp)
+        resets = self.stream.resets
         window = self.stream.add(stamp, -value, speed)  # a downward ranger: farther ground is lower
-        if window is None:
-            return None
-        info = measured_road_info(window.heights, window.dx, self.config.fit_band, window.spacing)
+        if self.stream.resets != resets:
+            self.iri.reset()  # a gap in the profile: the segment under way is lost, not bridged
+        out: list[tuple[str, Frame]] = []
         sec = math.floor(stamp)
-        # The road's PSD in Ω does not depend on speed; the frame is evaluated at the speed now,
-        # so a change of speed reaches η_n with the next window.
-        return self._frame(info, speed, (int(sec), int(round((stamp - sec) * 1e9)) % 1_000_000_000))
+        when = (int(sec), int(round((stamp - sec) * 1e9)) % 1_000_000_000)
+        if window is not None:
+            info = measured_road_info(window.heights, window.dx, self.config.fit_band, window.spacing)
+            # The road's PSD in Ω does not depend on speed; the frame is evaluated at the speed now,
+            # so a change of speed reaches η_n with the next window.
+            out.append(("profile_psd", self._frame(info, speed, when)))
+        for segment in self.iri.add(self.stream.take_grid()):
+            self.iri_history.append(segment)
+            header = new_header(stamp_sec=when[0], stamp_nanosec=when[1], sequence=self.iri_sequence, speed=speed)
+            out.append(("iri", state_frame("iri", header, iri=segment.iri, start=segment.start, end=segment.end)))
+            self.iri_sequence += 1
+        return out
 
     def on_tick(self, stamp: tuple[int, int], now: float) -> Frame:
         """A timer tick of the synthetic or file source."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,7 @@ pytest.importorskip("rosbags")
 from roughtrac_ros import frames  # noqa: E402
 from roughtrac_ros.bag import cdr  # noqa: E402
 from roughtrac_ros.bag.io import INPUT_TYPES, BagReader, BagWriter, build, typestore  # noqa: E402
+from roughtrac_ros.bag.mcap import McapFile  # noqa: E402
 from roughtrac_ros.bag.replay import Chain, replay_offline  # noqa: E402
 from roughtrac_ros.bag.samples import RUNS, SURFACES, write_run  # noqa: E402
 from roughtrac_ros.cli import main  # noqa: E402
@@ -27,8 +29,18 @@ BAGS = Path(__file__).resolve().parents[1] / "bags"
 MEAN_TOL, WINDOW_TOL = 0.012, 0.05
 
 
-def digest(path: Path) -> dict[str, str]:
-    return {f.name: hashlib.sha256(f.read_bytes()).hexdigest() for f in sorted(path.iterdir())}
+def digest(path: Path) -> dict[str, object]:
+    """What a bag holds: metadata.yaml and sqlite3 files byte for byte; an MCAP file by its
+    chunks' uncompressed sizes and CRCs (zstd may compress the same records to other bytes in
+    another version, and every chunk CRC is checked on reading)."""
+    out: dict[str, object] = {}
+    for f in sorted(path.iterdir()):
+        if f.suffix == ".mcap":
+            with McapFile(f) as mcap:
+                out[f.name] = [(c.start_time, len(c.records), zlib.crc32(c.records)) for c in mcap.chunks()]
+        else:
+            out[f.name] = hashlib.sha256(f.read_bytes()).hexdigest()
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +50,7 @@ def replays():
 
 def test_samples_are_small_documented_and_in_both_storages():
     total = sum(f.stat().st_size for f in BAGS.rglob("*") if f.is_file())
-    assert total < 20 * 2**20
+    assert total < 25 * 2**20
     readme = (BAGS / "README.md").read_text()
     for run in RUNS:
         assert (BAGS / run.name / "metadata.yaml").exists() and run.name in readme
@@ -56,7 +68,7 @@ def test_samples_regenerate_byte_for_byte(tmp_path, name):
 def test_sample_bags_hold_the_vehicle_topics():
     with BagReader(BAGS / "rough2_310kPa_3mps") as bag:
         assert {c.topic: c.msgtype for c in bag.connections.values()} == {f"/{t}": m for t, m in INPUT_TYPES.items()}
-        assert 19.0 < bag.duration_s <= 20.0
+        assert 37.0 < bag.duration_s <= 38.0
 
 
 @pytest.mark.parametrize("run", [r for r in RUNS if len(r.segments) == 1], ids=lambda r: r.name)
@@ -100,7 +112,7 @@ def test_output_bag_holds_frames_stamped_with_input_time(tmp_path):
         assert {c.topic for c in bag.connections.values()} == {
             "/roughness/profile_psd", "/roughness/enveloped_psd", "/roughness/response_psd", "/traction/state",
             "/traction/eta_n", "/traction/measured_state", "/traction/measured_dbp_psd", "/traction/measured_eta_n",
-            "/traction/advice"}
+            "/traction/advice", "/roughness/iri"}
         assert next(out.glob("*.mcap"))  # MCAP, for Foxglove and PlotJuggler
         states = [(m.time_ns, m.msg) for m in bag.messages() if m.topic == "traction/state"]
         etas = [m.msg.data for m in bag.messages() if m.topic == "traction/eta_n"]
@@ -124,7 +136,7 @@ def test_a_crash_leaves_no_half_bag(tmp_path, monkeypatch):
 def test_cli_replay_summary(tmp_path, capsys):
     code = main(["replay", str(BAGS / "rough2_34kPa_3mps"), "-o", str(tmp_path / "r"), "--json"])
     out = json.loads(capsys.readouterr().out)
-    assert code == 0 and out["road_class"] == "E" and out["windows"] == 8
+    assert code == 0 and out["road_class"] == "E" and out["windows"] == 19
     assert (tmp_path / "r" / "metadata.yaml").exists()
     code = main(["replay", str(BAGS / "rough2_34kPa_3mps"), "-o", str(tmp_path / "r")])
     assert code == 2 and "exists" in capsys.readouterr().err  # never clobbers without --overwrite

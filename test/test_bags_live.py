@@ -37,7 +37,7 @@ def short_bag(tmp_path_factory):
 
 def graph_on_sim_time(graph: Graph) -> Probe:
     for cls in (ProfilePublisher, EnvelopingFilter, TyreResponse, EfficiencyEstimator):
-        graph.add(cls, use_sim_time=True, **({"source": "range"} if cls is ProfilePublisher else {}))
+        graph.add(cls, use_sim_time=True, **({"source": "range", "iri_segment": 20.0} if cls is ProfilePublisher else {}))
     probe = Probe(graph.context)
     probe.listen(Float64MultiArray, "traction/state", FRAME_QOS)
     graph.nodes.append(probe)
@@ -46,13 +46,14 @@ def graph_on_sim_time(graph: Graph) -> Probe:
 
 
 def test_live_replay_gives_the_offline_eta_n_series(short_bag):
-    offline = replay_offline(short_bag, None, defaults())
-    assert len(offline.estimates) >= 4
+    offline = replay_offline(short_bag, None, defaults() | {"iri_segment": 20.0})
+    assert len(offline.estimates) >= 4 and len(offline.iri) == 1
     graph = Graph()
     try:
         probe = graph_on_sim_time(graph)
         probe.listen(Float64MultiArray, "traction/measured_state", FRAME_QOS)
         probe.listen(Float64MultiArray, "traction/advice", FRAME_QOS)
+        probe.listen(Float64MultiArray, "roughness/iri", FRAME_QOS)
         proc = subprocess.Popen(CLI + ["replay", str(short_bag), "--live", "--rate", "2", "--wait", "15"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         graph.spin_until(lambda: proc.poll() is not None, 60.0)
@@ -61,6 +62,7 @@ def test_live_replay_gives_the_offline_eta_n_series(short_bag):
         live = {int(s.header["sequence"]): s for s in (frames.decode(m, "traction_state") for m in probe.received["traction/state"])}
         measured = {s.stamp: s for s in (frames.decode(m, "measured_state") for m in probe.received["traction/measured_state"])}
         advice = {int(s.header["sequence"]): s for s in (frames.decode(m, "advice") for m in probe.received["traction/advice"])}
+        iri = [frames.decode(m, "iri") for m in probe.received["roughness/iri"]]
     finally:
         graph.close()
     assert sorted(live) == [e.sequence for e in offline.estimates]
@@ -71,6 +73,7 @@ def test_live_replay_gives_the_offline_eta_n_series(short_bag):
         # change the answer: the live series is the offline one, to the last bit.
         assert got.values == est.state.values
         assert advice[est.sequence].values == est.advice.values
+    assert [f.values for f in iri] == [f.values for f in offline.iri]  # the IRI too, bit for bit
     # The measured state ticks on its own timer (sim time live, bag time offline) at the same
     # multiples of the period: every tick seen live is the offline one, to the last bit.
     offline_measured = {m.stamp: m for m in offline.measured}

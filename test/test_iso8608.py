@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from roughtrac_ros.model import RoughtracError, iso8608
 from roughtrac_ros.model.profile import random_profile
-from roughtrac_ros.model.psd import spatial_psd
+from roughtrac_ros.model.road_class import classify_profile
 
 
 def test_class_means_and_limits_are_the_standards():
@@ -23,8 +23,7 @@ def test_class_means_and_limits_are_the_standards():
 def test_generated_profiles_of_every_class_classify_back(letter):
     go = iso8608.go_of_class(letter)
     y = random_profile(800.0, 0.05, go, 2.0, seed=ord(letter))
-    omega, psd = spatial_psd(y, 0.05, segment=4096)
-    gd = iso8608.gd_n0(omega, psd, (0.05, 2.83))
+    gd = classify_profile(y, 0.05).gd_n0
     assert iso8608.classify(gd) == letter
     assert gd == pytest.approx(iso8608.CLASS_MEAN[letter], rel=0.25)
 

@@ -8,7 +8,8 @@ from scipy import signal
 
 from roughtrac_ros.model import RoughtracError
 from roughtrac_ros.model.profile import random_profile, sine_profile
-from roughtrac_ros.model.psd import band_variance, fit_power_law, power_law_temporal, spatial_psd, temporal_psd
+from roughtrac_ros.model.psd import band_variance, power_law_temporal, spatial_psd, temporal_psd
+from roughtrac_ros.model.road_class import classify_profile
 
 
 def test_parseval_exact_for_one_segment():
@@ -33,8 +34,7 @@ def test_fit_recovers_generated_power_law(go, n):
     fits = []
     for seed in range(4):
         y = random_profile(500.0, 0.01, go, n, seed=seed)
-        omega, psd = spatial_psd(y, 0.01, segment=8192)
-        fits.append(fit_power_law(omega, psd, (0.1, 10.0)))
+        fits.append(classify_profile(y, 0.01, fit_band=(0.1, 10.0)))  # the thesis's Go, n (eq. 2.6)
     assert np.mean([f.n for f in fits]) == pytest.approx(n, abs=0.03)
     # geometric mean over seeds: the estimate is unbiased in Go, within its scatter
     assert np.exp(np.mean([np.log(f.go) for f in fits])) == pytest.approx(go, rel=0.06)

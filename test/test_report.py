@@ -13,6 +13,7 @@ import pytest
 
 pytest.importorskip("rosbags")
 from roughtrac_ros.cli import main  # noqa: E402
+from roughtrac_ros.model import Tyre  # noqa: E402
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -35,7 +36,11 @@ def test_page_is_self_contained_with_four_plots(page):
     for _, data in images:
         png = base64.b64decode(data)
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
-    assert "What to change" in text and "1.81–2.45 m/s" in text  # the sine's resonance band at 34.5 kPa
+    assert "What to change" in text
+    # The sine's resonance band: V/λ = f_n ± 15 % at the last window's pressure (34.5 kPa and its gauge's noise).
+    low, high = (float(v) for v in re.search(r"(\d+\.\d+)–(\d+\.\d+) m/s", text).groups())
+    fn = float(Tyre().at(34.5e3).natural_frequency)
+    assert (low + high) / 2 == pytest.approx(0.8 * fn, rel=0.01) and high / low == pytest.approx(1.15 / 0.85, rel=0.01)
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (make test installs it)")

@@ -3,15 +3,15 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 15996000000
+    nanoseconds: 22996000000
   files:
   - duration:
-      nanoseconds: 15996000000
-    message_count: 6880
+      nanoseconds: 22996000000
+    message_count: 9890
     path: classE_138kPa_5mps.mcap
     starting_time:
       nanoseconds_since_epoch: 1700000000000000000
-  message_count: 6880
+  message_count: 9890
   relative_file_paths:
   - classE_138kPa_5mps.mcap
   ros_distro: rosbags
@@ -19,7 +19,7 @@ rosbag2_bagfile_information:
     nanoseconds_since_epoch: 1700000000000000000
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 800
+  - message_count: 1150
     topic_metadata:
       name: /joint_states
       offered_qos_profiles: []
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 320
+  - message_count: 460
     topic_metadata:
       name: /odom
       offered_qos_profiles: []
@@ -35,7 +35,7 @@ rosbag2_bagfile_information:
       type: nav_msgs/msg/Odometry
       type_description_hash: 
         RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-  - message_count: 160
+  - message_count: 230
     topic_metadata:
       name: /tyre_pressure
       offered_qos_profiles: []
@@ -43,7 +43,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/FluidPressure
       type_description_hash: 
         RIHS01_22dfb2b145a0bd5a31a1ac3882a1b32148b51d9b2f3bab250290d66f3595bc32
-  - message_count: 4000
+  - message_count: 5750
     topic_metadata:
       name: /range
       offered_qos_profiles: []
@@ -51,7 +51,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/Range
       type_description_hash: 
         RIHS01_b42b62562e93cbfe9d42b82fe5994dfa3d63d7d5c90a317981703f7388adff3a
-  - message_count: 1600
+  - message_count: 2300
     topic_metadata:
       name: /drawbar
       offered_qos_profiles: []

@@ -36,6 +36,7 @@ OUTPUT_TOPICS = {
     "traction/measured_dbp_psd": "std_msgs/msg/Float64MultiArray",
     "traction/advice": "std_msgs/msg/Float64MultiArray",
     "traction/measured_eta_n": "std_msgs/msg/Float64",
+    "roughness/iri": "std_msgs/msg/Float64MultiArray",
 }
 
 
@@ -62,6 +63,7 @@ class ReplayResult:
 
     estimates: list[Estimate] = field(default_factory=list)
     measured: list[Frame] = field(default_factory=list)  # measured_state frames, one per measured_rate tick with data
+    iri: list[Frame] = field(default_factory=list)  # one per completed IRI segment of the ranger profile
     messages: int = 0
     rejected: Counter = field(default_factory=Counter)
     dropped_readings: int = 0
@@ -76,7 +78,9 @@ class ReplayResult:
         measured = np.array([m.field("eta_n") for m in self.measured])
         out: dict[str, Any] = {
             "windows": len(self.estimates), "messages": self.messages, "measured_updates": len(self.measured),
-            "measured_eta_n_mean": float(measured.mean()) if measured.size else math.nan,
+            "iri_segments": [{"start_m": f.field("start"), "end_m": f.field("end"), "iri": f.field("iri")} for f in self.iri],
+            "iri_mean": float(np.mean([f.field("iri") for f in self.iri])) if self.iri else None,
+            "measured_eta_n_mean": float(measured.mean()) if measured.size else None,
             "road_class": classes.most_common(1)[0][0] if classes else "-", "classes": dict(classes),
             "eta_n_mean": float(eta.mean()) if eta.size else math.nan,
             "eta_n_min": float(eta.min()) if eta.size else math.nan,
@@ -114,9 +118,8 @@ class Chain:
         r = flat(topic, msg)
         try:
             if topic == "range":
-                frame = self.profile.on_range(r.stamp, float(r.range), float(r.min_range), float(r.max_range), now)
-                if frame is not None:
-                    out += self._downstream(frame, now)
+                for name, frame in self.profile.on_range(r.stamp, float(r.range), float(r.min_range), float(r.max_range), now):
+                    out += self._downstream(frame, now) if name == "profile_psd" else [(frames.layout(name).topic, frame)]
             elif topic == "odom":
                 self.profile.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
                 self.efficiency.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
@@ -158,7 +161,8 @@ class Chain:
 class Progress:
     """A one-line progress bar on a terminal (silent elsewhere)."""
 
-    def __init__(self, total: int, stream: TextIO = sys.stderr, enabled: bool | None = None) -> None:
+    def __init__(self, total: int, stream: TextIO | None = None, enabled: bool | None = None) -> None:
+        stream = sys.stderr if stream is None else stream  # at call time: tests swap sys.stderr
         self.total, self.stream = max(total, 1), stream
         self.enabled = stream.isatty() if enabled is None else enabled
         self._last = 0.0
@@ -223,6 +227,7 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
                         result.estimates.append(Estimate(time_ns, int(state.header["sequence"]), state.field("eta_n"), state,
                                                          by_topic.get("traction/advice"), by_topic["roughness/profile_psd"]))
                     result.measured += [f for t, f in produced if t == "traction/measured_state"]
+                    result.iri += [f for t, f in produced if t == "roughness/iri"]
                     if writer is not None:
                         write_frames(writer, time_ns, produced)
                 if i % 2000 == 0:

@@ -59,19 +59,20 @@ class Run:
     notes: str = field(default="", compare=False)
 
 
+# Every run covers at least 110 m, so that one 100 m IRI segment completes in it.
 RUNS = (
-    Run("flat_310kPa_3mps", "flat", (Segment(20, 3.0, 310.3e3),), seed=1),
-    Run("flat_34kPa_3mps", "flat", (Segment(20, 3.0, 34.5e3),), storage="sqlite3", seed=2),
-    Run("rough1_310kPa_3mps", "rough1", (Segment(20, 3.0, 310.3e3),), seed=3),
-    Run("rough1_34kPa_3mps", "rough1", (Segment(20, 3.0, 34.5e3),), seed=4),
-    Run("rough2_310kPa_3mps", "rough2", (Segment(20, 3.0, 310.3e3),), seed=5),
-    Run("rough2_34kPa_3mps", "rough2", (Segment(20, 3.0, 34.5e3),), storage="sqlite3", seed=6),
-    Run("rough2_138kPa_2mps", "rough2", (Segment(20, 2.0, 137.9e3),), seed=7),
-    Run("rough2_138kPa_5mps", "rough2", (Segment(16, 5.0, 137.9e3),), seed=8),
-    Run("sine_310kPa_3mps", "sine", (Segment(20, 3.0, 310.3e3),), seed=9),
-    Run("sine_34kPa_3mps", "sine", (Segment(20, 3.0, 34.5e3),), seed=10),
-    Run("classE_138kPa_5mps", "classE", (Segment(16, 5.0, 137.9e3),), seed=11),
-    Run("change_classD", "classD", (Segment(12, 3.0, 310.3e3), Segment(10, 6.0, 137.9e3)), seed=12,
+    Run("flat_310kPa_3mps", "flat", (Segment(38, 3.0, 310.3e3),), seed=1),
+    Run("flat_34kPa_3mps", "flat", (Segment(38, 3.0, 34.5e3),), storage="sqlite3", seed=2),
+    Run("rough1_310kPa_3mps", "rough1", (Segment(38, 3.0, 310.3e3),), seed=3),
+    Run("rough1_34kPa_3mps", "rough1", (Segment(38, 3.0, 34.5e3),), seed=4),
+    Run("rough2_310kPa_3mps", "rough2", (Segment(38, 3.0, 310.3e3),), seed=5),
+    Run("rough2_34kPa_3mps", "rough2", (Segment(38, 3.0, 34.5e3),), storage="sqlite3", seed=6),
+    Run("rough2_138kPa_2mps", "rough2", (Segment(56, 2.0, 137.9e3),), seed=7),
+    Run("rough2_138kPa_5mps", "rough2", (Segment(23, 5.0, 137.9e3),), seed=8),
+    Run("sine_310kPa_3mps", "sine", (Segment(38, 3.0, 310.3e3),), seed=9),
+    Run("sine_34kPa_3mps", "sine", (Segment(38, 3.0, 34.5e3),), seed=10),
+    Run("classE_138kPa_5mps", "classE", (Segment(23, 5.0, 137.9e3),), seed=11),
+    Run("change_classD", "classD", (Segment(12, 3.0, 310.3e3), Segment(13, 6.0, 137.9e3)), seed=12,
         notes="speed 3 → 6 m/s and pressure 310.3 → 137.9 kPa at 12 s"),
 )
 
@@ -87,7 +88,8 @@ def write_run(run: Run, directory: Path, tyre: Tyre | None = None, overwrite: bo
     road = SURFACES[run.surface]
     messages: list[tuple[int, int, str, object]] = []  # (time ns, order, topic, message)
     t_start, x_start, angle = 0.0, 0.0, 0.0
-    out = BagWriter(directory / run.name, run.storage, overwrite=overwrite)
+    # MCAP chunks zstd-compressed (as ros2 bag's default profile does): the samples stay small.
+    out = BagWriter(directory / run.name, run.storage, overwrite=overwrite, compress=True)
     store = out.store
 
     def make(topic_or_type: str, **fields: object) -> Any:

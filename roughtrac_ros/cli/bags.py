@@ -24,7 +24,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from ..bag.replay import replay_offline
 
     values = params_from(args, warn)
-    out = None if args.no_output else Path(args.out or f"{Path(args.bag).name.rstrip('/') or 'bag'}-roughtrac")
+    default = f"{Path(args.bag).name.rstrip('/') or 'bag'}-roughtrac"
+    out = None if args.no_output else (args.out if args.out is not None else default)
     result = replay_offline(args.bag, out, values, progress=False if args.no_progress else None, overwrite=args.overwrite)
     s = result.summary()
     if args.json:
@@ -44,7 +45,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     """``roughtrac report BAG``: one self-contained HTML page."""
     from ..report import write_report
 
-    target = args.out or f"{Path(args.bag).name.rstrip('/') or 'bag'}-report.html"
+    target = args.out if args.out is not None else f"{Path(args.bag).name.rstrip('/') or 'bag'}-report.html"
     out = write_report(args.bag, target, params_from(args, warn), overwrite=args.overwrite)
     print(f"wrote {out}")
     return 0

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..model.errors import RoughtracError
 from ..model.profile import profile_rms
-from ..model.profile_io import load_profile
+from ..model.profile_io import load_profile, read_profile
 from ..model.road import PowerLawRoad, SineRoad
 from ..outputs import Staged, checked_target, file_starts_with
 from .common import SEED, add_overwrite, add_road_options, emit, number, plot_path
@@ -18,60 +18,86 @@ from .common import SEED, add_overwrite, add_road_options, emit, number, plot_pa
 PROFILE_SAMPLES = 2e7  # heights `profile` writes at most (about 1 GB while it generates them)
 
 
-def default_band(omega: np.ndarray, dx: float, segment_length: float) -> tuple[float, float]:
-    """Fit band [c/m]: above two segment bins and below a quarter of Nyquist, capped at 0.011-10 c/m."""
-    lo = max(2.0 / segment_length, 0.011)
-    hi = min(0.25 / dx, 10.0)
-    if not lo < hi:
-        raise RoughtracError(f"the profile is too short or too coarse for a fit band ({lo:g} ≥ {hi:g} c/m)")
-    return lo, hi
-
-
-def classify_profile(heights: np.ndarray, dx: float, band: tuple[float, float] | None = None, segment: int | None = None) -> dict[str, Any]:
-    """Welch PSD, Go/n fit, Gd(n0), ISO class and RMS of a profile (the ``classify`` result)."""
-    from ..model import iso8608
-    from ..model.psd import fit_power_law, spatial_psd
-
-    omega, psd = spatial_psd(heights, dx, segment=segment)
-    seg = segment or min(heights.size, max(64, heights.size // 8))
-    band = (band[0], band[1]) if band else default_band(omega, dx, seg * dx)
-    fit = fit_power_law(omega, psd, band)
-    gd = iso8608.gd_n0(omega, psd, band)
-    return {"iso_class": iso8608.classify(gd), "gd_n0": gd, "go": fit.go, "n": fit.n, "rms": profile_rms(heights),
-            "band": list(band), "samples": int(heights.size), "dx": dx, "length": float(heights.size * dx),
-            "_omega": omega, "_psd": psd, "_fit": fit}
+def _read(args: argparse.Namespace) -> tuple[np.ndarray, float, tuple[str, ...]]:
+    profile = read_profile(args.profile, args.dx, args.units, args.decimal)
+    return profile.heights, profile.dx, profile.notes
 
 
 def cmd_classify(args: argparse.Namespace) -> int:
-    """``roughtrac classify PROFILE``."""
-    heights, dx = load_profile(args.profile, args.dx)
-    result = classify_profile(heights, dx, args.fit_band, args.segment)
-    public = {k: v for k, v in result.items() if not k.startswith("_")}
+    """``roughtrac classify PROFILE``: ISO 8608:2016 class, thesis Go and n, and the IRI."""
+    from ..model.iri import iri_mean, iri_segments
+    from ..model.road_class import classify_profile
+
+    heights, dx, read_notes = _read(args)
+    if args.plot:
+        plot_target = checked_target(args.plot, "plot", args.overwrite, file_starts_with(b"roughtrac"))
+    result = classify_profile(heights, dx, kind=args.bands, fit_band=tuple(args.fit_band) if args.fit_band else None,
+                              segment=args.segment)
+    public = result.as_dict() | {"rms": profile_rms(heights), "samples": int(heights.size), "dx": dx,
+                                 "length": float(heights.size * dx), "read_notes": list(read_notes)}
+    segments = iri_segments(heights, dx) if dx <= 0.25 and heights.size * dx >= 100.0 else []
+    public["iri_mean"] = iri_mean(segments) if segments else None
+    public["iri_segments"] = len(segments)
     if args.plot:
         from ..plots import psd_figure
 
-        fit = result["_fit"]
-        line_x = np.logspace(np.log10(fit.band[0]), np.log10(fit.band[1]), 50)
-        target = checked_target(args.plot, "plot", args.overwrite, file_starts_with(b"roughtrac"))
-        staged = Staged(target, "plot", args.overwrite, file_starts_with(b"roughtrac"), folder=False)
+        fit_x = np.logspace(np.log10(result.fit_band[0]), np.log10(result.fit_band[1]), 50)
+        iso_line = result.gd_n0 * (fit_x / 0.1) ** -2.0
+        staged = Staged(plot_target, "plot", args.overwrite, file_starts_with(b"roughtrac"), folder=False)
         try:
-            psd_figure(result["_omega"], result["_psd"], (line_x, fit(line_x)), staged.path,
-                       f"{Path(args.profile).name}: ISO class {result['iso_class']}, Go {fit.go:.3g} m³, n {fit.n:.2f}",
-                       fmt=target.suffix.lstrip(".").lower())
+            psd_figure(result.spectrum.omega[1:], result.spectrum.psd[1:], (fit_x, iso_line), staged.path,
+                       f"{Path(args.profile).name}: ISO 8608 class {result.iso_class}, Gd(n0) {result.gd_n0:.3g} m³ "
+                       f"over {result.fit_band[0]:.3g}..{result.fit_band[1]:.3g} c/m",
+                       fmt=plot_target.suffix.lstrip(".").lower())
             public["plot"] = str(staged.commit())
         finally:
             staged.discard()
+    free = "—" if result.free_w is None else f"Gd {result.free_gd_n0:.4g} m³, w {result.free_w:.3f}"
     rows = [
-        ("ISO 8608 class", public["iso_class"], ""),
-        ("Gd(n0 = 0.1 c/m)", f"{public['gd_n0']:.4g}", "m³"),
-        ("roughness Go", f"{public['go']:.4g}", "m³"),
-        ("slope n", f"{public['n']:.3f}", ""),
+        ("ISO 8608 class", result.iso_class, ""),
+        ("Gd(n0 = 0.1 c/m), w = 2", f"{result.gd_n0:.4g}", "m³"),
+        ("ISO fit band", f"{result.fit_band[0]:.3g}..{result.fit_band[1]:.3g}", f"c/m ({result.fit_bands} {args.bands}-octave bands)"
+         if args.bands == "third" else f"c/m ({result.fit_bands} octave bands)"),
+        ("free fit (Gd, w)", free, ""),
+        ("thesis Go, n (eq. 2.6)", f"{result.go:.4g}, {result.n:.3f}", f"m³ at 1 c/m, over {result.content.low:.3g}.."
+                                                                       f"{result.content.high:.3g} c/m"),
+        ("IRI (ASTM E1926)", "—" if public["iri_mean"] is None else f"{public['iri_mean']:.3f}",
+         f"m/km over {len(segments)} × 100 m" if segments else "(needs 100 m at ≤ 0.25 m spacing)"),
         ("RMS height", f"{public['rms'] * 1e3:.3f}", "mm"),
-        ("fit band", f"{public['band'][0]:.3g}..{public['band'][1]:.3g}", "c/m"),
         ("samples × dx", f"{public['samples']} × {dx:g}", "m"),
     ]
-    emit(args, public, rows)
+    emit(args, public, rows, warnings=result.warnings)
+    if not args.json:
+        for note in result.notes:
+            print(f"band: {note}")
     return 0
+
+
+def cmd_iri(args: argparse.Namespace) -> int:
+    """``roughtrac iri PROFILE``: the International Roughness Index per segment (ASTM E1926)."""
+    from ..model.iri import iri_mean, iri_segments
+
+    heights, dx, _ = _read(args)
+    segments = iri_segments(heights, dx, args.segment)
+    if not segments:
+        raise RoughtracError(f"the profile is {heights.size * dx:g} m long: no complete {args.segment:g} m IRI segment "
+                             "(give a shorter --segment)")
+    payload = {"iri_mean": iri_mean(segments), "segments": [s.as_dict() for s in segments], "segment_m": args.segment,
+               "dx": dx, "length": float(heights.size * dx)}
+    rows = [("IRI mean", f"{payload['iri_mean']:.3f}", f"m/km over {len(segments)} × {args.segment:g} m")]
+    rows += [(f"  {s.start:8.1f}..{s.end:8.1f} m", f"{s.iri:.3f}", "m/km") for s in segments]
+    emit(args, payload, rows)
+    return 0
+
+
+def _add_profile_input(p: argparse.ArgumentParser) -> None:
+    p.add_argument("profile", help="profile: CSV/text (heights, or x,height; a header row, ',', ';', tab or blank "
+                                   "separators, decimal commas) or NPY")
+    p.add_argument("--dx", type=number("--dx", 0.0, 10.0, "m", low_open=True), default=None,
+                   help="sample spacing [m] (required without an x column)")
+    p.add_argument("--units", choices=("m", "mm"), default="m", help="units of the heights (default m; x is always m)")
+    p.add_argument("--decimal", choices=("auto", "point", "comma"), default="auto",
+                   help="decimal mark of a text file (default: auto, commas with ';', tab or blank separators)")
 
 
 def cmd_fit_envelope(args: argparse.Namespace) -> int:
@@ -123,17 +149,22 @@ def cmd_profile(args: argparse.Namespace) -> int:
 
 def register(sub: Any) -> None:
     """Add the road commands to the ``roughtrac`` sub-parsers."""
-    p = sub.add_parser("classify", help="Go, n, Gd(n0), ISO 8608 class and RMS of a height profile")
-    p.add_argument("profile", help="CSV (heights, or x,height) or NPY file, heights in m")
-    p.add_argument("--dx", type=number("--dx", 0.0, 10.0, "m", low_open=True), default=None,
-                   help="sample spacing [m] (required without an x column)")
+    p = sub.add_parser("classify", help="ISO 8608:2016 class, Gd(n0), thesis Go and n, IRI and RMS of a height profile")
+    _add_profile_input(p)
+    p.add_argument("--bands", choices=("third", "octave"), default="third", help="ISO 8608 band averaging (default third)")
     p.add_argument("--fit-band", type=number("--fit-band", 0.0, 1e4, "c/m", low_open=True), nargs=2, metavar=("LOW", "HIGH"),
-                   help="fit band [c/m]")
-    p.add_argument("--segment", type=number("--segment", 8, 1e9, integer=True), default=None, help="Welch segment length [samples]")
+                   help="fit over this band [c/m] instead of ISO 8608's (clipped to the PSD, warned where it holds no road)")
+    p.add_argument("--segment", type=number("--segment", 16, 1e9, integer=True), default=None, help="Welch segment length [samples]")
     p.add_argument("--plot", type=plot_path, metavar="FILE", help="draw the PSD over the ISO class bands (.png, .pdf or .svg)")
     add_overwrite(p, "plot")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_classify)
+
+    p = sub.add_parser("iri", help="International Roughness Index of a height profile, per segment (ASTM E1926)")
+    _add_profile_input(p)
+    p.add_argument("--segment", type=number("--segment", 11.0, 1e6, "m"), default=100.0, help="segment length [m] (default 100)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_iri)
 
     p = sub.add_parser("fit-envelope", help="exponential enveloping constants from a road and its axle trajectory (eq. 7.1)")
     p.add_argument("original", help="original profile y1 (CSV or NPY)")

@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import RoughtracError
-from .psd import log_bands
 
 N0 = 0.1  # c/m, ISO 8608 reference spatial frequency
 WAVINESS = 2.0  # w of the standard's class lines
@@ -41,16 +40,6 @@ def classify(gd_n0: float) -> str:
         raise RoughtracError(f"Gd(n0) must be a positive finite PSD, got {gd_n0!r}")
     index = int(np.floor(np.log(gd_n0 / CLASS_MEAN["A"]) / np.log(4.0) + 0.5))
     return CLASSES[min(max(index, 0), len(CLASSES) - 1)]
-
-
-def gd_n0(omega: np.ndarray, psd: np.ndarray, band: tuple[float, float]) -> float:
-    """Gd(n0) [m³] of the line of slope −w that best fits log S over ``band`` [c/m] (1/10-decade means)."""
-    x, y = log_bands(omega, psd, band)
-    keep = y > 0.0
-    if not np.any(keep):
-        raise RoughtracError(f"no positive PSD point in band {band[0]:g}..{band[1]:g} c/m")
-    log_gd = np.log10(y[keep]) + WAVINESS * np.log10(x[keep] / N0)
-    return float(10.0 ** np.mean(log_gd))
 
 
 def gd_of_power_law(go: float, n: float) -> float:

@@ -9,7 +9,6 @@ one message naming the file, the line and what is wrong.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -103,9 +102,6 @@ def _decode(path: Path) -> str:
         raise _fail(path, f"is not UTF-8 text: {exc.reason} at byte {exc.start}") from None
 
 
-_NUMBER = re.compile(r"^[+-]?(\d+([.,]\d*)?|[.,]\d+)([eE][+-]?\d+)?$")
-
-
 def _separator(lines: list[str]) -> str | None:
     """The field separator of the data lines: ';', tab, ',' or None (blanks)."""
     sample = lines[:50]
@@ -133,15 +129,18 @@ def _read_text(path: Path, decimal: str) -> tuple[np.ndarray, list[int], list[st
             rows.append((number, stripped))
     if not rows:
         raise _fail(path, "holds no heights")
-    sep = _separator([r[1] for r in rows])
-    split = (lambda s: [f.strip() for f in s.split(sep)]) if sep else (lambda s: s.split())
+    if len(rows) == 1 and any(c.isalpha() for c in rows[0][1]) and not _is_float(rows[0][1]):
+        raise _fail(path, "holds a header and no heights")
+    # A header names columns, so it holds letters; the separator is then the data's (a header row
+    # may well be written with another, or none).
     first = rows[0][1]
+    maybe_header = any(c.isalpha() for c in first) and len(rows) > 1
+    sep = _separator([r[1] for r in (rows[1:51] if maybe_header else rows[:50])])
+    split = (lambda s: [f.strip() for f in s.split(sep)]) if sep else (lambda s: s.split())
     header = None
-    if not all(_NUMBER.match(f) for f in split(first) if f):
+    if maybe_header and not all(_is_float(f.replace(",", ".")) for f in split(first) if f):
         header = first
         rows = rows[1:]
-        if not rows:
-            raise _fail(path, "holds a header and no heights")
     if decimal == "auto":
         comma_decimal = sep in (";", "\t", None) and any("," in r[1] for r in rows[:50])
     else:

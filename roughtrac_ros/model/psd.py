@@ -60,36 +60,6 @@ def band_mask(omega: np.ndarray, band: tuple[float, float]) -> np.ndarray:
     return (omega >= lo) & (omega <= hi) & (omega > 0.0)
 
 
-def log_bands(omega: np.ndarray, psd: np.ndarray, band: tuple[float, float], per_decade: int = 10) -> tuple[np.ndarray, np.ndarray]:
-    """Mean PSD in log-spaced bands over ``band`` [c/m]: (geometric centre Ω, mean S).
-
-    Averaging before taking logs keeps the fit unbiased: the log of a noisy single Welch
-    point is biased low (E[ln χ²] < ln E[χ²]), which would bias Go low by ~10 %.
-    """
-    omega = np.asarray(omega, dtype=float)
-    psd = np.asarray(psd, dtype=float)
-    mask = band_mask(omega, band)
-    edges = np.logspace(np.log10(band[0]), np.log10(band[1]), max(2, int(np.ceil(per_decade * np.log10(band[1] / band[0])))) + 1)
-    which = np.digitize(omega[mask], edges) - 1
-    centres, means = [], []
-    for i in range(edges.size - 1):
-        sel = which == i
-        if np.any(sel):
-            centres.append(np.exp(np.mean(np.log(omega[mask][sel]))))
-            means.append(np.mean(psd[mask][sel]))
-    return np.asarray(centres), np.asarray(means)
-
-
-def fit_power_law(omega: np.ndarray, psd: np.ndarray, band: tuple[float, float]) -> PowerLawFit:
-    """Least-squares fit of log S = log Go − n·log Ω over ``band`` (eq. 2.6), on 1/10-decade band means."""
-    x, y = log_bands(omega, psd, band)
-    keep = y > 0.0
-    if keep.sum() < 3:
-        raise RoughtracError(f"fewer than 3 positive PSD bands in {band[0]:g}..{band[1]:g} c/m")
-    slope, intercept = np.polyfit(np.log10(x[keep]), np.log10(y[keep]), 1)
-    return PowerLawFit(go=float(10.0**intercept), n=float(-slope), band=(float(band[0]), float(band[1])), points=int(keep.sum()))
-
-
 def band_variance(omega: np.ndarray, psd: np.ndarray) -> float:
     """∫ S dΩ [m²] by the rectangle rule of a uniform Welch grid (Parseval's side)."""
     omega = np.asarray(omega, dtype=float)

@@ -99,9 +99,12 @@ class TabulatedRoad:
         else:
             log_x, log_y = self._log
             inside = np.exp(np.interp(np.log(np.maximum(omega, np.finfo(float).tiny)), log_x, log_y))
-        outside = self.fit(omega) if self.fit is not None else np.zeros_like(omega)
         covered = (omega >= self.omega[0]) & (omega <= self.omega[-1])
-        return np.where(covered, inside, outside)
+        out = np.where(covered, inside, 0.0)
+        if self.fit is not None and not np.all(covered):
+            beyond = ~covered & (omega > 0.0)  # the fit extends the table; Ω = 0 holds no road
+            out[beyond] = self.fit(omega[beyond])
+        return out
 
 
 RandomRoad = PowerLawRoad | TabulatedRoad

@@ -48,6 +48,28 @@ class ProfileStream:
         self._h: list[float] = []
         self._v: list[float] = []
         self._next_end = self.length
+        self._next_grid = 0  # index of the next grid height to hand out (take_grid)
+        self._grid: list[np.ndarray] = []
+
+    def take_grid(self) -> np.ndarray:
+        """The grid heights [m] reached since the last call, in order (for a continuous consumer
+        such as the IRI); after a reset, the new profile's from its start."""
+        if not self._grid:
+            return np.empty(0)
+        out = np.concatenate(self._grid)
+        self._grid.clear()
+        return out
+
+    def _emit_grid(self) -> None:
+        """Interpolate the grid points the newest sample has passed."""
+        last = int(np.floor(self._x[-1] / self.dx + 1e-9))
+        if last < self._next_grid or len(self._x) < 2:
+            return
+        points = np.arange(self._next_grid, last + 1) * self.dx
+        # Every point before the previous sample was handed out already: the new ones lie between
+        # the last two samples (the same interpolation the windows make).
+        self._grid.append(np.interp(points, self._x[-2:], self._h[-2:]))
+        self._next_grid = last + 1
 
     def add(self, t: float, height: float, speed: float) -> Window | None:
         """Take one sample (time [s], height [m], speed [m/s]); return a window when one completes."""
@@ -66,6 +88,7 @@ class ProfileStream:
         self._x.append(x)
         self._h.append(height)
         self._v.append(speed)
+        self._emit_grid()
         if x < self._next_end:
             return None
         return self._cut(x)

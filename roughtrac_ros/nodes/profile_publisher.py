@@ -43,6 +43,7 @@ class ProfilePublisherLogic(NodeLogic):
         self.frames_out = RateMeter()
         self.ranges_in = RateMeter()
         self.pub = self.publisher(Float64MultiArray, topic("profile_psd"))
+        self.iri_pub = self.publisher(Float64MultiArray, topic("iri"))
         self.subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
         self._source_timer = self._range_sub = None
         self._restart_source()
@@ -74,7 +75,11 @@ class ProfilePublisherLogic(NodeLogic):
 
     def _on_range(self, msg: Range) -> None:
         self.ranges_in.tick()
-        self._publish(self.stage.on_range(stamp_of(msg), msg.range, msg.min_range, msg.max_range, self.now()))
+        for name, frame in self.stage.on_range(stamp_of(msg), msg.range, msg.min_range, msg.max_range, self.now()):
+            if name == "iri":
+                self.iri_pub.publish(frames.encode(frame))
+            else:
+                self._publish(frame)
 
     def _on_timer(self) -> None:
         stamp = self.get_clock().now().to_msg()  # type: ignore[attr-defined]
@@ -94,7 +99,11 @@ class ProfilePublisherLogic(NodeLogic):
         }
         if self.p["source"] == "range":
             values |= {"range_rate_hz": self.ranges_in.rate, "out_of_range_readings": stage.dropped_readings,
-                       "profile_restarts": stage.stream.resets}
+                       "profile_restarts": stage.stream.resets, "iri_segments": stage.iri_sequence}
+            if stage.iri_history:
+                last = stage.iri_history[-1]
+                values |= {"iri_m_per_km": last.iri, "iri_segment_m": f"{last.start:.0f}..{last.end:.0f}",
+                           "iri_mean_m_per_km": sum(s.iri for s in stage.iri_history) / len(stage.iri_history)}
         level, message = OK, "publishing"
         if stage.info is not None:
             values |= {"iso_class": iso_letter(stage.info.iso_class), "road_go_m3": stage.info.go,
