@@ -143,3 +143,17 @@ def test_record_names_a_topic_that_never_appears(tmp_path):
                           capture_output=True, text=True, timeout=30)
     assert proc.returncode == 2 and "nobody_publishes_this" in proc.stderr and proc.stderr.count("\n") == 1
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("loop", [False, True])
+def test_a_signal_stops_a_live_replay_cleanly(short_bag, sig, loop):
+    """Used to end in 'internal error: RCLError: … publisher's context is invalid', 6 of 6 times."""
+    proc = subprocess.Popen(CLI + ["replay", str(short_bag), "--live", "--wait", "0"] + (["--loop"] if loop else []),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(2.5)  # publishing by now
+    assert proc.poll() is None
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=20)
+    assert proc.returncode == 0, err
+    assert "Error" not in err and "Traceback" not in err

@@ -15,7 +15,7 @@ from rosgraph_msgs.msg import Clock
 
 from ..model.errors import RoughtracError
 from ..nodes.common import init_context
-from ..nodes.shutdown import stop_requested
+from ..nodes.shutdown import stop_requested, teardown_watchdog
 from .io import BagError, BagReader, BagWriter, topic_key
 
 # Reliable so a subscriber that asks for it gets every message; best-effort subscribers
@@ -79,8 +79,7 @@ def replay_live(bag: str | Path, rate: float = 1.0, loop: bool = False, wait: fl
             raise
         # SIGINT/SIGTERM shut the context down while a message was being published: a clean stop.
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        _teardown(node)
     return 0
 
 
@@ -140,14 +139,22 @@ def record(topics: list[str], out: str | Path, storage: str = "mcap", duration: 
     except BaseException:
         if writer is not None:
             writer.abort()
+        _teardown(node)
         raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    # No callback runs once the loop is left (one thread): the bag is complete and closed
+    # before the middleware is torn down, so a hang there can lose nothing.
     if writer is not None:
-        path = writer.close()  # everything taken is in the bag before it gets its name
-        print(f"recorded {writer.count} messages to {path}: " + ", ".join(f"{t} {n}" for t, n in counts.items()))
+        path = writer.close()
+        print(f"recorded {writer.count} messages to {path}: " + ", ".join(f"{t} {n}" for t, n in counts.items()), flush=True)
+    _teardown(node)
     return 0
+
+
+def _teardown(node: Node) -> None:
+    watchdog = teardown_watchdog()
+    node.destroy_node()
+    rclpy.try_shutdown()
+    watchdog.cancel()
 
 
 def cmd_replay_live(args: Any) -> int:

@@ -33,7 +33,7 @@ from ..parameters import ROS_PARAMETERS, suggestion
 from .executor import LeanExecutor
 from .params import Spec, descriptor
 from .security import check_security
-from .shutdown import install_stop_handlers, spin_until_stopped
+from .shutdown import install_stop_handlers, spin_until_stopped, teardown_watchdog
 
 # Frames: reliable so that no window is lost between stages; volatile (late joiners want new data).
 # Depth 200: a reliable writer keeps that many frames for repair, so at 100 frames/s a link may be
@@ -444,6 +444,7 @@ def spin_main(plain: Callable[[], Node], managed: Callable[[], Node] | None = No
         return 2
     finally:
         # In this thread, with the context still valid: nothing else touches the node meanwhile.
+        watchdog = teardown_watchdog()
         if executor is not None and node is not None:
             executor.remove_node(node)
         if node is not None:
@@ -451,4 +452,5 @@ def spin_main(plain: Callable[[], Node], managed: Callable[[], Node] | None = No
         if executor is not None:
             executor.shutdown()
         rclpy.try_shutdown()
+        watchdog.cancel()
     return 0

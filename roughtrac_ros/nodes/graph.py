@@ -16,7 +16,7 @@ from .. import frames
 from ..model.errors import RoughtracError
 from ..pipeline import iso_letter
 from .common import FRAME_QOS, init_context, topic
-from .shutdown import spin_until_stopped
+from .shutdown import spin_until_stopped, teardown_watchdog
 from .efficiency_estimator import EfficiencyEstimator, ManagedEfficiencyEstimator
 from .enveloping_filter import EnvelopingFilter, ManagedEnvelopingFilter
 from .executor import PoolExecutor
@@ -74,6 +74,7 @@ def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool 
         print(f"roughtrac: error: {exc}", file=sys.stderr, flush=True)
         return 2
     finally:
+        watchdog = teardown_watchdog()
         # Detach the nodes before the executor stops, so no pending callback meets a destroyed node.
         for node in nodes:
             executor.remove_node(node)
@@ -82,6 +83,7 @@ def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool 
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+        watchdog.cancel()
     return 0
 
 

@@ -11,13 +11,16 @@ they import rclpy, so a signal during start-up is a clean stop too.
 
 from __future__ import annotations
 
+import os
 import signal
+import sys
 import threading
 import time
 from typing import Any
 
 STOP = threading.Event()
 WAIT = 0.1  # s: the longest a stop request waits for the executor to look at it
+TEARDOWN = 10.0  # s a teardown may take before the process leaves without it
 
 
 def _request_stop(signum: int, frame: Any) -> None:
@@ -50,3 +53,21 @@ def spin_until_stopped(executor: Any, duration: float | None = None) -> None:
     except Exception:
         if rclpy.ok() and not STOP.is_set():
             raise
+
+
+def teardown_watchdog(seconds: float = TEARDOWN) -> threading.Timer:
+    """Start a clock on the teardown: if destroying the nodes and the context hangs (in stress runs
+    of start and stop, once in about 1 400 processes: inside rcl's node destruction, the
+    middleware's threads and ours waiting on each other), leave with status 0 all the same.
+    Everything the process produced is out by then; the operating system frees the rest. Cancel it
+    when the teardown returns."""
+
+    def leave() -> None:
+        print(f"roughtrac: warning: the middleware's teardown did not finish within {seconds:g} s: exiting without it",
+              file=sys.stderr, flush=True)
+        os._exit(0)
+
+    timer = threading.Timer(seconds, leave)
+    timer.daemon = True
+    timer.start()
+    return timer
