@@ -7,6 +7,8 @@ Both sides are measured in this run on this machine; the ratio is what to read. 
 from __future__ import annotations
 
 import math
+import statistics
+import time
 
 import numpy as np
 from timing import median_time
@@ -50,6 +52,93 @@ def scalar_eta_n(pressure: float, slip: float, speed: float = 5.0, go: float = 4
     return (mean - math.sqrt(var)) * speed / (torque * omega)
 
 
+def response_frame_of(road_class: str, speed: float) -> tuple:
+    """A response frame of the analytic source (as the node graph makes it) and its tyre."""
+    from roughtrac_ros.parameters import defaults
+    from roughtrac_ros.stages import EnvelopeStage, ProfileConfig, ProfileStage, ResponseStage, TyreConfig
+
+    values = defaults() | {"speed": speed, "source": "synthetic", "road_class": road_class}
+    tyre = TyreConfig.build(values)
+    profile = ProfileStage(ProfileConfig.build(values)).on_tick((100, 0), 100.0)
+    return ResponseStage(tyre).process(EnvelopeStage(tyre).process(profile, 100.0)), tyre
+
+
+def _callback(msg: object, tyre: object, envelope: object, verdict: bool) -> object:
+    """The efficiency estimator's frame callback without its publishers: decode the response frame,
+    predict (with or without the verdict), build and encode the state frame."""
+    from roughtrac_ros import frames, pipeline
+
+    frame = frames.decode(msg, "response_psd")
+    if verdict:
+        state = pipeline.traction(frame, tyre, envelope, 0.2, None)[2]
+    else:
+        state = pipeline.traction_state(frame, pipeline.frame_prediction(frame, tyre, 0.2, None), 0.2, None, None)
+    return frames.encode(state)
+
+
+def validity_cost() -> tuple[float, float, float]:
+    """Per-frame time [s] of the callback without the verdict and with it, the band integral's
+    kernel memoised (steady speed and pressure) and not (a new one each frame)."""
+    from roughtrac_ros import frames, pipeline
+
+    frame, config = response_frame_of("C", 5.0)
+    msg, tyre, envelope = frames.encode(frame), config.tyre, config.envelope
+    def uncached() -> None:
+        pipeline._kernel.cache_clear()
+        _callback(msg, tyre, envelope, True)
+
+    # Interleaved, so that a shared machine's drift falls on all three alike.
+    samples: list[list[float]] = [[], [], []]
+    for _ in range(2000):
+        for i, fn in enumerate((lambda: _callback(msg, tyre, envelope, False),
+                                lambda: _callback(msg, tyre, envelope, True), uncached)):
+            start = time.perf_counter()
+            fn()
+            samples[i].append(time.perf_counter() - start)
+    bare, cached, each = (statistics.median(x) for x in samples)
+    return bare, cached, each
+
+
+def bag_frames(name: str) -> tuple[list, object]:
+    """The response frames a replay of the sample bag ``name`` makes, in order, and its tyre."""
+    from pathlib import Path
+
+    from roughtrac_ros.bag.io import INPUT_TYPES, BagReader
+    from roughtrac_ros.bag.replay import Chain
+    from roughtrac_ros.parameters import defaults
+
+    chain, out = Chain(defaults()), []
+    bag = Path(__file__).parents[1] / "bags" / name
+    with BagReader(bag, {t: INPUT_TYPES[t] for t in Chain.TOPICS}) as reader:
+        for topic, _, time_ns, msg in reader.decoded():
+            out += [f for t, f in chain.feed(topic, msg, time_ns * 1e-9) if t == "roughness/response_psd"]
+    return out, chain.efficiency.config
+
+
+def bag_cost(name: str, rounds: int = 15) -> tuple[float, float, float, int]:
+    """Per-frame time [s] of the callback over a bag's frames in replay order: without the verdict,
+    with it from an empty memo (a node's first pass: every kernel miss paid), with it warm (a run
+    that goes on at these speeds and pressures); and the frame count."""
+    from roughtrac_ros import frames, pipeline
+
+    frames_, config = bag_frames(name)
+    msgs = [frames.encode(f) for f in frames_]
+
+    def run(verdict: bool, cold: bool) -> float:
+        if cold:
+            pipeline._kernel.cache_clear()
+        start = time.perf_counter()
+        for msg in msgs:
+            _callback(msg, config.tyre, config.envelope, verdict)
+        return (time.perf_counter() - start) / len(msgs)
+
+    samples: list[list[float]] = [[], [], []]
+    for _ in range(rounds):  # interleaved, as above
+        samples[0].append(run(False, True))
+        samples[1].append(run(True, True))
+        samples[2].append(run(True, False))
+    bare, cold, warm = (statistics.median(x) for x in samples)
+    return bare, cold, warm, len(msgs)
 
 
 def main() -> None:
@@ -66,6 +155,19 @@ def main() -> None:
     print(f"  one η_n evaluation, 200-bin band : vectorised {one_vec * 1e3:8.3f} ms | scalar loop {one_loop * 1e3:8.3f} ms | ratio {one_loop / one_vec:6.1f}×")
     print(f"  64 slips × 3 pressures sweep     : vectorised {sweep_vec * 1e3:8.3f} ms | scalar loop {sweep_loop * 1e3:8.3f} ms | ratio {sweep_loop / sweep_vec:6.1f}×")
     print(f"  aims: one evaluation < 1 ms ({'met' if one_vec < 1e-3 else 'MISSED'}), sweep < 5 ms ({'met' if sweep_vec < 5e-3 else 'MISSED'})")
+    bare, cached, uncached = validity_cost()
+    print("  per response frame, the estimator's callback (decode, predict, state frame, encode; 200 bins):")
+    print(f"    {'bare prediction':<46} {bare * 1e6:8.1f} µs")
+    for name, t in (("with the verdict, band kernel memoised", cached),
+                    ("with the verdict, band kernel each frame", uncached)):
+        added = t / bare - 1.0
+        print(f"    {name:<46} {t * 1e6:8.1f} µs  (+{added:.0%})")
+    print("  the same callback over each measured sample bag's frames in order:")
+    for name in ("rough1_34kPa_3mps", "change_classD", "sine_34kPa_3mps"):
+        bare, cold, warm, count = bag_cost(name)
+        print(f"    {name:<20} {count:3d} frames: bare {bare * 1e6:6.1f} µs; with the verdict from an empty memo "
+              f"{cold * 1e6:6.1f} µs (+{cold / bare - 1.0:.0%}), running on {warm * 1e6:6.1f} µs "
+              f"(+{warm / bare - 1.0:.0%}; aim < 20 %: {'met' if warm / bare < 1.2 else 'MISSED'})")
 
 
 if __name__ == "__main__":

@@ -95,16 +95,17 @@ layouts:
     id: 7
     topic: traction/advice
     fields:
-      - {name: optimum_slip, unit: "1"}
-      - {name: eta_n_at_optimum_slip, unit: "1"}
-      - {name: best_pressure, unit: Pa}
-      - {name: eta_n_at_best_pressure, unit: "1"}
+      - {name: optimum_slip, unit: "1", nullable: true}
+      - {name: eta_n_at_optimum_slip, unit: "1", nullable: true}
+      - {name: best_pressure, unit: Pa, nullable: true}
+      - {name: eta_n_at_best_pressure, unit: "1", nullable: true}
       - {name: eta_n_now, unit: "1"}
-      - {name: eta_n_gain, unit: "1"}
+      - {name: eta_n_gain, unit: "1", nullable: true}
       - {name: resonance_speed_low, unit: m/s}
       - {name: resonance_speed_high, unit: m/s}
       - {name: dominant_wavelength, unit: m}
-    doc: "what to change on this road: optimum slip, the best pressure in the configured range, the speed band of vertical resonance (0, 0 when the road has no periodic component)"
+      - {name: invalid_points, unit: "1"}
+    doc: "what to change on this road: optimum slip, the best pressure in the configured range (NaN where no point of the sweep has a valid prediction: the advice never recommends an invalid one), the speed band of vertical resonance (0, 0 when the road has no periodic component), and how many sweep points were skipped as invalid"
   iri:
     id: 8
     topic: roughness/iri

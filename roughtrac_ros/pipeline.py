@@ -8,6 +8,8 @@ the efficiency estimator integrates without interpolating.
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,13 +23,12 @@ from .model.content_band import LEAKAGE_RATIO, NoContent, Spectrum, profile_spec
 from .model.octave import band_means, fixed_slope_level
 from .model.psd import PowerLawFit
 from .model.road_class import classify_spectrum
-from .model.response import FrequencyBand, trapezoid_weights, vertical_gain_sq
+from .model.limits import LIMITS
+from .model.response import FrequencyBand, outside_kernel, trapezoid_weights, vertical_gain_sq
 from .model.road import PowerLawRoad, RandomRoad, Road, SineRoad, SmoothRoad, TabulatedRoad
 from .model.traction import OperatingPoint, Prediction, traction_from_response
 from .model.tyre import Tyre
-
-RESONANCE_BAND = 0.15  # |V/λ − f_n| / f_n inside which we warn of vertical resonance
-
+from .model.validity import RESONANCE, Validity, assess, band_share
 
 LINE_EXCESS = 10.0  # a Welch bin this many times above its neighbours' median is a periodic component
 LINE_HALF_WIDTH = 5  # bins either side of its peak that hold its power (the Blackman-Harris main lobe)
@@ -208,21 +209,81 @@ def response_frame(frame: Frame, tyre: Tyre) -> Frame:
     return table_frame("response_psd", dict(frame.header), f, psd_z=s_z, psd_y1=frame.column("psd_y1"))
 
 
-def traction(frame: Frame, tyre: Tyre, slip: float, torque: float | None) -> tuple[Prediction, Frame]:
-    """Stage 4: E[DBP], σ_DBP, η, η_n from the response PSD at the frame's speed and pressure."""
-    speed, pressure = frame.header["speed"], frame.header["inflation_pressure"]
-    op = OperatingPoint(pressure=pressure, speed=speed, slip=slip, torque=torque)
-    state = tyre.at(pressure)
+KEY_STEP = 0.02  # speed and pressure keys of the band integral's memo: 2 % steps (in ln)
+
+
+def _key(x: float) -> float:
+    """``x`` > 0 on a grid of KEY_STEP steps in ln x."""
+    return math.exp(round(math.log(x) / KEY_STEP) * KEY_STEP)
+
+
+@functools.lru_cache(maxsize=256)
+def _kernel(speed: float, pressure: float, low: float, high: float, tyre: Tyre, envelope: Envelope) -> tuple[np.ndarray, np.ndarray]:
+    """ln Ω of the nodes and the weights of ``outside_kernel``."""
+    omega, weights = outside_kernel(tyre.at(pressure), envelope, speed, low, high)
+    return np.log(omega), weights
+
+
+def band_outside(go: float, n: float, wavelength: float, speed: float, pressure: float, low: float, high: float,
+                 tyre: Tyre, envelope: Envelope) -> float:
+    """E[ż²] [m²/s²] outside the frame's band, for the power law Go·Ω^-n of its header (the fit
+    that extends a measured PSD) and its periodic component. The kernel of the integral is
+    memoised on speed and pressure in 2 % steps, so a run at a steady speed computes it a few
+    times; Go and n enter exactly. A key ±1 % off moves the share by at most 0.01 (tested), where
+    the check's thresholds are 0.10 and 0.50."""
+    if wavelength > 0.0 and not low <= speed / wavelength <= high:
+        return math.inf  # the road's periodic component excites the tyre outside the band: none of it is seen
+    if go <= 0.0:
+        return 0.0
+    log_omega, weights = _kernel(_key(speed), _key(pressure), low, high, tyre, envelope)
+    return go * float(np.dot(weights, np.exp(-n * log_omega)))  # S_y1 = Go·Ω^-n, eq. 2.6
+
+
+def frame_validity(header: dict[str, float], pred: Prediction, f: np.ndarray, tyre: Tyre, envelope: Envelope) -> Validity:
+    """The validity verdict of a prediction from a response frame (model/validity.py)."""
+    go, n = header["road_go"], header["road_n"]
+    if go > 0.0 and not (LIMITS["roughness Go"].low <= go <= LIMITS["roughness Go"].high and LIMITS["slope n"].low <= n <= LIMITS["slope n"].high):
+        go = 0.0  # a fit outside what the model takes: judge the band by the frame alone
+    outside = band_outside(go, n, header["dominant_wavelength"], header["speed"], header["inflation_pressure"],
+                           float(f[0]), float(f[-1]), tyre, envelope)
+    fraction = band_share(outside, float(pred.zdot_ms))
+    return assess(pred, tyre.pressure_range, fraction, resonance_ratio(header, tyre), periodic_load(header))
+
+
+def periodic_load(header: dict[str, float]) -> bool:
+    """Whether a frame's road is one sine and no random part (its load is a sinusoid, not Gaussian)."""
+    return header["dominant_wavelength"] > 0.0 and header["road_go"] <= 0.0
+
+
+def frame_prediction(frame: Frame, tyre: Tyre, slip: float, torque: float | None) -> Prediction:
+    """E[DBP], σ_DBP, η, η_n from a response frame at its speed and pressure (eqs. 4.26-4.36)."""
+    op = OperatingPoint(pressure=frame.header["inflation_pressure"], speed=frame.header["speed"], slip=slip, torque=torque)
     f = frame.rows
-    pred = traction_from_response(f, frame.column("psd_z"), trapezoid_weights(f), state, op)
-    header = frame.with_header(slip=slip, torque=float("nan") if torque is None else torque)
-    out = state_frame(
+    return traction_from_response(f, frame.column("psd_z"), trapezoid_weights(f), tyre.at(op.pressure), op)
+
+
+def traction_state(frame: Frame, pred: Prediction, slip: float, torque: float | None, validity: Validity | None) -> Frame:
+    """The ``traction_state`` frame of a prediction from ``frame`` (header: the operating point and,
+    given one, the verdict with its lift-off probability and nonlinear σ; NaN without)."""
+    nan = float("nan")
+    header = frame.with_header(slip=slip, torque=nan if torque is None else torque,
+                               validity=nan if validity is None else validity.code,
+                               lift_off_probability=nan if validity is None else validity.lift_off_probability,
+                               dbp_std_nonlinear=nan if validity is None else validity.dbp_std_nonlinear)
+    return state_frame(
         "traction_state", header, eta_n=float(pred.eta_n), eta=float(pred.eta), dbp_mean=float(pred.dbp_mean),
-        dbp_std=float(pred.dbp_std), zdot_ms=float(pred.zdot_ms), speed=speed, slip=slip, torque=float(pred.torque),
-        omega=float(pred.omega),
-        inflation_pressure=pressure, iso_class=frame.header["iso_class"],
+        dbp_std=float(pred.dbp_std), zdot_ms=float(pred.zdot_ms), speed=frame.header["speed"], slip=slip,
+        torque=float(pred.torque), omega=float(pred.omega), inflation_pressure=frame.header["inflation_pressure"],
+        iso_class=frame.header["iso_class"],
     )
-    return pred, out
+
+
+def traction(frame: Frame, tyre: Tyre, envelope: Envelope, slip: float, torque: float | None) -> tuple[Prediction, Validity, Frame]:
+    """Stage 4: E[DBP], σ_DBP, η, η_n from the response PSD at the frame's speed and pressure, and
+    the verdict of the model there (in the header: verdict, lift-off probability, nonlinear σ)."""
+    pred = frame_prediction(frame, tyre, slip, torque)
+    validity = frame_validity(frame.header, pred, frame.rows, tyre, envelope)
+    return pred, validity, traction_state(frame, pred, slip, torque, validity)
 
 
 def resonance_ratio(header: dict[str, float], tyre: Tyre) -> float | None:
@@ -234,8 +295,8 @@ def resonance_ratio(header: dict[str, float], tyre: Tyre) -> float | None:
 
 
 def near_resonance(ratio: float | None) -> bool:
-    """True when the excitation V/λ lies within RESONANCE_BAND of the natural frequency."""
-    return ratio is not None and abs(ratio - 1.0) <= RESONANCE_BAND
+    """True when the excitation V/λ lies within validity.RESONANCE of the natural frequency."""
+    return ratio is not None and abs(ratio - 1.0) <= RESONANCE
 
 
 def iso_letter(index: float) -> str:

@@ -1,6 +1,7 @@
 """``roughtrac report BAG``: a replay as one self-contained HTML page (figures embedded as PNG
 data URIs, no external files): the road PSD over the ISO 8608 class bands, predicted and
-measured η_n over time, the advice, and a resonance map (speed × pressure)."""
+measured η_n over time with each window's validity verdict, the advice, and a resonance map
+(speed × pressure). Windows whose verdict is invalid are marked in the plot and the table."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from .model.errors import RoughtracError
 from .model.road import Road
 from .model.iso8608 import CLASSES, N0, WAVINESS, class_limits
 from .model.traction import OperatingPoint, predict
+from .model.validity import LEVELS, invalid_mask
 from .stages import TyreConfig, frame_time as frame_seconds
 
 
@@ -71,7 +73,13 @@ def eta_plot(result: ReplayResult) -> str:
     fig, ax = plt.subplots(figsize=(7.5, 3.8), dpi=100)
     t0 = result.estimates[0].time
     t = np.array([e.time - t0 for e in result.estimates])
-    ax.plot(t, [e.eta_n for e in result.estimates], "o-", label="predicted η_n (thesis model)")
+    eta = np.array([e.eta_n for e in result.estimates])
+    ax.plot(t, eta, "o-", label="predicted η_n (thesis model)")
+    verdict = np.array([int(e.state.header["validity"]) for e in result.estimates])
+    for code, style, label in ((1, dict(marker="o", mfc="none", mec="orange", ms=11), "caution"),
+                               (2, dict(marker="x", color="red", ms=10, mew=2), "invalid: outside the model")):
+        if np.any(verdict == code):
+            ax.plot(t[verdict == code], eta[verdict == code], ls="none", label=label, **style)
     measured = [(frame_seconds(m) - t0, m.field("eta_n")) for m in result.measured]
     if measured:
         ax.plot(*zip(*measured), "s--", label="measured η_n (drawbar, wheel, odom)")
@@ -100,15 +108,21 @@ def advice_plot(result: ReplayResult, tyre_config: TyreConfig) -> str:
     v = last.state.values
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9.0, 3.6), dpi=100)
     slips = np.linspace(0.005, 0.6, 120)
-    a1.plot(slips * 100, predict(road, OperatingPoint(v["inflation_pressure"], v["speed"], slips), tyre_config.tyre,
-                                 tyre_config.envelope).eta_n)
     pressures = np.linspace(20e3, 400e3, 80)
-    a2.plot(pressures / 1e3, predict(road, OperatingPoint(pressures, v["speed"], v["slip"]), tyre_config.tyre,
-                                     tyre_config.envelope).eta_n)
+    for ax, x, scale, op in ((a1, slips, 100.0, OperatingPoint(v["inflation_pressure"], v["speed"], slips)),
+                             (a2, pressures, 1e-3, OperatingPoint(pressures, v["speed"], v["slip"]))):
+        pred = predict(road, op, tyre_config.tyre, tyre_config.envelope)
+        bad = invalid_mask(pred)
+        eta = np.asarray(pred.eta_n)
+        ax.plot(x * scale, np.where(bad, np.nan, eta), color="C0", label="η_n")
+        if bad.any():
+            ax.plot(x * scale, np.where(bad, eta, np.nan), ":", color="red", label="invalid (not advised)")
     if last.advice is not None:
         adv = last.advice.values
-        a1.axvline(adv["optimum_slip"] * 100, ls="--", color="C1", label=f"optimum {adv['optimum_slip'] * 100:.1f} %")
-        a2.axvline(adv["best_pressure"] / 1e3, ls="--", color="C1", label=f"best {adv['best_pressure'] / 1e3:.0f} kPa")
+        if np.isfinite(adv["optimum_slip"]):
+            a1.axvline(adv["optimum_slip"] * 100, ls="--", color="C1", label=f"optimum {adv['optimum_slip'] * 100:.1f} %")
+        if np.isfinite(adv["best_pressure"]):
+            a2.axvline(adv["best_pressure"] / 1e3, ls="--", color="C1", label=f"best {adv['best_pressure'] / 1e3:.0f} kPa")
     a1.axvline(v["slip"] * 100, color="0.5", lw=0.8, label="now")
     a2.axvline(v["inflation_pressure"] / 1e3, color="0.5", lw=0.8, label="now")
     a1.set_xlabel("slip [%]")
@@ -147,6 +161,20 @@ def resonance_map(result: ReplayResult, tyre_config: TyreConfig) -> str:
     return _png(fig)
 
 
+def _windows_table(result: ReplayResult) -> str:
+    """One row per window: time, η_n, the verdict and the checks that were not ok."""
+    t0 = result.estimates[0].time
+    head = "<tr><th>window</th><th>time [s]</th><th>η_n</th><th>verdict</th><th>lift-off</th><th>why</th></tr>"
+    rows = []
+    for e in result.estimates:
+        verdict = LEVELS[int(e.state.header["validity"])]
+        why = "" if e.validity is None else "; ".join(w.split(": ", 1)[1] for w in e.validity.warnings)
+        rows.append(f'<tr class="{verdict}" data-verdict="{verdict}"><td>{e.sequence}</td><td>{e.time - t0:.1f}</td>'
+                    f'<td>{e.eta_n:.4f}</td><td>{verdict}</td><td>{e.state.header["lift_off_probability"]:.2%}</td>'
+                    f"<td>{html.escape(why)}</td></tr>")
+    return f'<section><h2>Windows and validity</h2><table class="windows">{head}{"".join(rows)}</table></section>'
+
+
 def render(bag: str | Path, result: ReplayResult, values: dict[str, Any]) -> str:
     """The HTML page of a replay."""
     if not result.estimates:
@@ -167,13 +195,18 @@ def render(bag: str | Path, result: ReplayResult, values: dict[str, Any]) -> str
              + ", ".join(f"{g['start_m']:.0f}–{g['end_m']:.0f} m: {g['iri']:.2f}" for g in s["iri_segments"])),
             ("speed, pressure, slip (last window)", f"{last.state.values['speed']:.2f} m/s, "
              f"{last.state.values['inflation_pressure'] / 1e3:.1f} kPa, {last.state.values['slip'] * 100:.1f} %")]
+    counts = s["validity"]
+    rows.append(("model validity", f"{counts['ok']} ok, {counts['caution']} caution, {counts['invalid']} invalid windows"
+                 + ("" if s["eta_n_mean_valid"] is None else f"; η_n mean of the windows not invalid {s['eta_n_mean_valid']:.4f}")))
+    none = "none valid (every point of the sweep is outside the model)"
     if adv:
         band = "none (no periodic component)" if adv["resonance_speed_low"] == 0 else \
             f"{adv['resonance_speed_low']:.2f}–{adv['resonance_speed_high']:.2f} m/s"
-        advice_rows = [("optimum slip", f"{adv['optimum_slip'] * 100:.1f} %"),
-                       ("best pressure in range", f"{adv['best_pressure'] / 1e3:.0f} kPa (η_n {adv['eta_n_at_best_pressure']:.4f},"
-                                                  f" {adv['eta_n_gain']:+.4f})"),
-                       ("speed band to avoid (vertical resonance)", band)]
+        advice_rows = [("optimum slip", none if np.isnan(adv["optimum_slip"]) else f"{adv['optimum_slip'] * 100:.1f} %"),
+                       ("best pressure in range", none if np.isnan(adv["best_pressure"]) else
+                        f"{adv['best_pressure'] / 1e3:.0f} kPa (η_n {adv['eta_n_at_best_pressure']:.4f}, {adv['eta_n_gain']:+.4f})"),
+                       ("speed band to avoid (vertical resonance)", band),
+                       ("operating points not advised (invalid)", f"{adv['invalid_points']:.0f}")]
     else:
         advice_rows = [("advice", "not available")]
 
@@ -181,6 +214,13 @@ def render(bag: str | Path, result: ReplayResult, values: dict[str, Any]) -> str
         return "<table>" + "".join(f"<tr><th>{html.escape(str(k))}</th><td>{html.escape(str(v))}</td></tr>" for k, v in items) + "</table>"
 
     body = "".join(f'<section><h2>{title}</h2><img data-plot="{key}" alt="{title}" src="{src}"></section>' for key, title, src in figures)
+    body += _windows_table(result)
+    alert = ""
+    if s["invalid_windows"]:
+        reasons = sorted({r for w in s["invalid_windows"] for r in w["reasons"].split(", ") if r})
+        alert = (f'<p class="alert" data-invalid-windows="{len(s["invalid_windows"])}">{len(s["invalid_windows"])} of '
+                 f'{s["windows"]} windows are outside the model\'s assumptions ({html.escape(", ".join(reasons))}): '
+                 "their η_n is not to be trusted. See the windows table.</p>")
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><meta name="generator" content="roughtrac"><title>roughtrac report: {html.escape(Path(bag).name)}</title>
 <style>
@@ -189,10 +229,13 @@ h1 {{ font-size: 1.4em; }} h2 {{ font-size: 1.1em; margin-top: 1.5em; }}
 table {{ border-collapse: collapse; margin: 0.5em 0; }} th, td {{ text-align: left; padding: 0.2em 1em 0.2em 0; }}
 th {{ font-weight: normal; color: #555; }} img {{ max-width: 100%; border: 1px solid #ddd; }}
 .advice {{ background: #f4f8ff; padding: 0.5em 1em; border-left: 4px solid #1f77b4; }}
+.alert {{ background: #fff0f0; padding: 0.5em 1em; border-left: 4px solid #d62728; }}
+tr.invalid td {{ color: #b00; font-weight: bold; }} tr.caution td {{ color: #a60; }}
 </style></head>
 <body data-plots="{len(figures)}">
 <h1>roughtrac: {html.escape(str(bag))}</h1>
 {table(rows)}
+{alert}
 <div class="advice"><strong>What to change</strong>{table(advice_rows)}</div>
 {body}
 <p style="color:#777;font-size:0.8em">Predicted with the McGill thesis model (η_n = (E[DBP] − σ_DBP)·V/(T·ω)); measured from the

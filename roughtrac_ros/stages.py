@@ -31,7 +31,9 @@ from .model.iri import IriSegment, IriStream
 from .model.stream import ProfileStream
 from .model.traction import Prediction
 from .model.tyre import Tyre
-from .pipeline import RoadInfo, analytic_road_info, enveloped_frame, measured_road_info, profile_frame, response_frame, traction
+from .model.validity import Validity
+from .pipeline import (RoadInfo, analytic_road_info, enveloped_frame, measured_road_info, periodic_load, profile_frame,
+                       response_frame, traction)
 
 SYNTHETIC_LENGTH = 2000.0  # m of generated profile for synthetic_mode 'profile' (looped)
 MEASURED_LAG = 0.1  # s: a measured window ends this long before its tick, so readings in flight have arrived
@@ -439,11 +441,12 @@ class EfficiencyStage:
         t, dbp, _, _ = window if window is not None else self._window(at)
         return dbp_psd(t, np.array(dbp)) if len(dbp) >= 16 else None
 
-    def advise(self, response: Frame, slip: float, torque: float | None) -> Advice:
-        """Advice on the road of ``response``'s window (the S_y1 it carries) at its operating point."""
+    def advise(self, response: Frame, slip: float, torque: float | None, band_fraction: float = 0.0) -> Advice:
+        """Advice on the road of ``response``'s window (the S_y1 it carries) at its operating point;
+        ``band_fraction`` as the window's verdict found it."""
         h = response.header
         psd_y1 = response.column("psd_y1")
-        inputs = (self.config, response.rows.tobytes(), psd_y1.tobytes(), slip, torque,
+        inputs = (self.config, response.rows.tobytes(), psd_y1.tobytes(), slip, torque, band_fraction,
                   *(h[k] for k in ("speed", "inflation_pressure", "road_go", "road_n", "dominant_wavelength")))
         if self.advice is not None and self._advised is not None and _same(inputs, self._advised):
             return self.advice  # an unchanged road and operating point (an analytic source's every tick)
@@ -452,7 +455,8 @@ class EfficiencyStage:
         v = self.config.values
         op = OperatingPoint(pressure=h["inflation_pressure"], speed=h["speed"], slip=slip, torque=torque)
         self.advice = advise(road, op, (v["advice_pressure_min"], v["advice_pressure_max"]), self.config.tyre,
-                             self.config.envelope, band, wavelength=h["dominant_wavelength"])
+                             self.config.envelope, band, wavelength=h["dominant_wavelength"],
+                             band_fraction=band_fraction, periodic=periodic_load(h))
         self._advised = inputs
         return self.advice
 
@@ -476,25 +480,36 @@ class EfficiencyStage:
                                  f"{limit.low:g}..{limit.high:g}: no prediction for this frame")
         return slip, torque, source
 
+    @property
+    def validity(self) -> Validity | None:
+        """The verdict of the last prediction (None before the first)."""
+        return None if self.last is None else self.last["validity"]
+
     def process(self, frame: Frame, now: float) -> tuple[Prediction, Frame]:
         """Traction of one response frame."""
         slip, torque, source = self.operating_point(frame.header["speed"], frame.header["inflation_pressure"], now, frame_time(frame))
-        pred, state = traction(frame, self.config.tyre, slip, torque)
-        self.last = {"header": frame.header, "prediction": pred, "wheel_source": source, "slip": slip, "torque": torque}
+        pred, validity, state = traction(frame, self.config.tyre, self.config.envelope, slip, torque)
+        self.last = {"header": frame.header, "prediction": pred, "wheel_source": source, "slip": slip, "torque": torque,
+                     "validity": validity}
         return pred, state
 
     def extras(self, response: Frame, predicted: Prediction) -> list[tuple[str, Frame]]:
         """The advice that goes with a prediction."""
         header = dict(response.header)
-        a = self.advise(response, self.last["slip"], self.last["torque"]) if self.last else None
+        a = self.advise(response, self.last["slip"], self.last["torque"],
+                        self.last["validity"].band_fraction) if self.last else None
         if a is None:
             return []
         low, high = a.resonance_speed_band or (0.0, 0.0)
+
+        def value(x: float | None) -> float:
+            return math.nan if x is None else x
+
         return [("advice", state_frame(
-            "advice", header, optimum_slip=a.optimum_slip, eta_n_at_optimum_slip=a.eta_n_at_optimum_slip,
-            best_pressure=a.best_pressure, eta_n_at_best_pressure=a.eta_n_at_best_pressure, eta_n_now=a.eta_n_now,
-            eta_n_gain=a.eta_n_gain, resonance_speed_low=low, resonance_speed_high=high,
-            dominant_wavelength=a.dominant_wavelength))]
+            "advice", header, optimum_slip=value(a.optimum_slip), eta_n_at_optimum_slip=value(a.eta_n_at_optimum_slip),
+            best_pressure=value(a.best_pressure), eta_n_at_best_pressure=value(a.eta_n_at_best_pressure),
+            eta_n_now=a.eta_n_now, eta_n_gain=value(a.eta_n_gain), resonance_speed_low=low, resonance_speed_high=high,
+            dominant_wavelength=a.dominant_wavelength, invalid_points=a.invalid_points))]
 
     def ticks_until(self, now: float) -> list[float]:
         """The measured_rate ticks [s] due by ``now`` that have not run yet (all multiples of the

@@ -72,16 +72,20 @@ def test_live_replay_gives_the_offline_eta_n_series(short_bag):
         # Inputs are taken as they were at each window's stamp, so DDS delivery order cannot
         # change the answer: the live series is the offline one, to the last bit.
         assert got.values == est.state.values
-        assert advice[est.sequence].values == est.advice.values
+        assert _same(advice[est.sequence].values, est.advice.values)  # NaN marks an invalid point
     assert [f.values for f in iri] == [f.values for f in offline.iri]  # the IRI too, bit for bit
     # The measured state ticks on its own timer (sim time live, bag time offline) at the same
     # multiples of the period: every tick seen live is the offline one, to the last bit.
     offline_measured = {m.stamp: m for m in offline.measured}
     assert len(offline_measured) >= 7 and len(measured) >= len(offline_measured) - 2
     for stamp, got in measured.items():
-        want = offline_measured[stamp].values
-        assert list(got.values) == list(want)
-        assert np.array_equal(list(got.values.values()), list(want.values()), equal_nan=True)  # NaN: no prediction yet
+        assert _same(got.values, offline_measured[stamp].values)  # NaN: no prediction yet
+
+
+def _same(got: dict, want: dict) -> bool:
+    """Equal keys and bit-equal values, where NaN equals NaN."""
+    return list(got) == list(want) and all(
+        np.array_equal(np.asarray(got[k], float), np.asarray(want[k], float), equal_nan=True) for k in want)
 
 
 def test_live_replay_loops_and_the_graph_survives_the_clock_jump(short_bag):

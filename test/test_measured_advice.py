@@ -13,7 +13,7 @@ from roughtrac_ros.cli import main
 from roughtrac_ros.model import OperatingPoint, PowerLawRoad, SineRoad, Tyre, predict
 from roughtrac_ros.model.advice import PRESSURE_POINTS, SLIPS, advise
 from roughtrac_ros.model.measured import dbp_psd, measured_traction
-from roughtrac_ros.model.simulate import nonlinear_std
+from roughtrac_ros.model.validity import assess, nonlinear_std
 from roughtrac_ros.model.traction import efficiencies
 from roughtrac_ros.parameters import defaults
 from roughtrac_ros.stages import EfficiencyStage, TyreConfig
@@ -70,27 +70,55 @@ def test_measured_rejects_a_standstill():
 
 
 # ---------------------------------------------------------------------------------- advice
-def test_advice_equals_a_brute_force_search():
-    road, op = PowerLawRoad(5e-5, 1.8), OperatingPoint(137.9e3, 4.0, 0.2)
+def _valid(road, op):
+    """η_n at ``op``, or −inf where the scalar verdict is invalid (an independent brute force)."""
+    p = predict(road, op)
+    return -np.inf if assess(p).verdict == "invalid" else float(p.eta_n)
+
+
+def test_advice_equals_a_brute_force_search_over_valid_points():
+    road, op = PowerLawRoad(5e-6, 1.8), OperatingPoint(137.9e3, 4.0, 0.2)
     a = advise(road, op, (80e3, 310.3e3))
-    slip_eta = [predict(road, OperatingPoint(137.9e3, 4.0, float(s))).eta_n for s in SLIPS]
-    assert a.optimum_slip == pytest.approx(float(SLIPS[int(np.argmax(slip_eta))]))
+    slip_eta = [_valid(road, OperatingPoint(137.9e3, 4.0, float(s))) for s in SLIPS]
     pressures = np.linspace(80e3, 310.3e3, PRESSURE_POINTS)
-    p_eta = [predict(road, OperatingPoint(float(p), 4.0, 0.2)).eta_n for p in pressures]
+    p_eta = [_valid(road, OperatingPoint(float(p), 4.0, 0.2)) for p in pressures]
+    skipped = int(np.sum(np.isinf(slip_eta)) + np.sum(np.isinf(p_eta)))
+    assert 0 < skipped < len(SLIPS) + len(pressures) and a.invalid_points == skipped  # a case with both kinds
+    assert a.optimum_slip == pytest.approx(float(SLIPS[int(np.argmax(slip_eta))]))
     assert a.best_pressure == pytest.approx(float(pressures[int(np.argmax(p_eta))]))
     assert a.eta_n_gain == pytest.approx(max(p_eta) - predict(road, op).eta_n, abs=1e-12)
+    # What is recommended is valid, and the unrestricted optimum it skipped was not.
+    assert assess(predict(road, OperatingPoint(a.best_pressure, 4.0, 0.2))).verdict != "invalid"
+    unrestricted = predict(road, OperatingPoint(pressures, 4.0, 0.2)).eta_n
+    assert assess(predict(road, OperatingPoint(float(pressures[int(np.argmax(unrestricted))]), 4.0, 0.2))).verdict == "invalid"
+
+
+def test_no_advice_where_every_point_is_invalid(capsys):
+    a = advise(PowerLawRoad(5e-5, 1.8), OperatingPoint(137.9e3, 4.0, 0.2), (80e3, 310.3e3))
+    assert (a.optimum_slip, a.best_pressure, a.eta_n_gain) == (None, None, None)
+    assert a.invalid_points == len(SLIPS) + PRESSURE_POINTS
+    assert main(["advise", "--go", "5e-5", "--n", "1.8", "--pressure", "137900", "--speed", "4"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("none valid") == 3 and "warning: invalid: the wheel lifts off" in out
+    main(["advise", "--go", "5e-5", "--n", "1.8", "--pressure", "137900", "--speed", "4", "--json"])
+    got = json.loads(capsys.readouterr().out)
+    assert got["optimum_slip"] is None and got["best_pressure"] is None and got["validity"]["verdict"] == "invalid"
 
 
 def test_advice_moves_the_right_way():
-    flat, rough = PowerLawRoad(6e-7, 1.5), PowerLawRoad(5e-5, 1.8)
-    at = {(name, p): advise(road, OperatingPoint(p, 3.0, 0.2), (80e3, 310.3e3))
-          for name, road in (("flat", flat), ("rough2", rough)) for p in (310.3e3, 34.5e3)}
-    for p in (310.3e3, 34.5e3):
-        assert at[("rough2", p)].optimum_slip > at[("flat", p)].optimum_slip  # rougher: more slip
-    for name in ("flat", "rough2"):
-        assert at[(name, 34.5e3)].optimum_slip > at[(name, 310.3e3)].optimum_slip  # softer: more slip
-        assert at[(name, 34.5e3)].eta_n_gain > 0.1 > at[(name, 310.3e3)].eta_n_gain  # a soft tyre has most to gain
-        assert at[(name, 34.5e3)].resonance_speed_band is None  # no periodic component
+    """Rougher roads and softer tyres want more slip; a soft tyre has most to gain (where valid)."""
+    ladder = [PowerLawRoad(go, n) for go, n in ((6e-7, 1.5), (2e-6, 1.6), (5e-6, 1.8), (1e-5, 1.8), (2e-5, 1.8))]
+    at = {(i, p): advise(road, OperatingPoint(p, 2.0, 0.2), (80e3, 310.3e3))
+          for i, road in enumerate(ladder) for p in (137.9e3, 34.5e3)}
+    for p in (137.9e3, 34.5e3):
+        slips = [at[(i, p)].optimum_slip for i in range(len(ladder)) if at[(i, p)].optimum_slip is not None]
+        assert len(slips) >= 3 and slips == sorted(slips) and slips[-1] > slips[0]  # rougher: more slip
+    for i in range(len(ladder)):
+        soft, stiff = at[(i, 34.5e3)], at[(i, 137.9e3)]
+        if stiff.optimum_slip is not None:
+            assert soft.optimum_slip >= stiff.optimum_slip  # softer: at least as much slip
+            assert soft.eta_n_gain > 0.1 > stiff.eta_n_gain  # a soft tyre has most to gain
+        assert soft.resonance_speed_band is None  # no periodic component
 
 
 def test_resonance_band_brackets_the_sine_resonance():
@@ -105,7 +133,7 @@ def test_resonance_band_brackets_the_sine_resonance():
 
 
 def test_cli_advise_json(capsys):
-    code = main(["advise", "--road", "E", "--pressure", "34500", "--json"])
+    code = main(["advise", "--road", "B", "--pressure", "34500", "--json"])
     got = json.loads(capsys.readouterr().out)
     assert code == 0
     for key in ("optimum_slip", "best_pressure", "eta_n_gain", "resonance_speed_band"):
@@ -136,7 +164,7 @@ def replays():
 
 def test_measured_and_predicted_agree_on_the_sample_bags(replays):
     """Stated agreement: the measured η_n of a run lies between the prediction with the quadratic
-    damping term (simulate.nonlinear_std) and the thesis's linearised one, within 0.015."""
+    damping term (validity.nonlinear_std) and the thesis's linearised one, within 0.015."""
     from roughtrac_ros.bag.samples import SURFACES
 
     for run, result in replays.items():
@@ -156,19 +184,25 @@ def test_advice_on_the_bags_moves_the_right_way(replays):
     def last(name, key):
         return by_name[name].estimates[-1].advice.values[key]
 
-    for p in ("310kPa", "34kPa"):
-        assert last(f"rough2_{p}_3mps", "optimum_slip") > last(f"flat_{p}_3mps", "optimum_slip")
-    for surface in ("flat", "rough2", "sine"):
-        assert last(f"{surface}_34kPa_3mps", "optimum_slip") >= last(f"{surface}_310kPa_3mps", "optimum_slip")
-        assert last(f"{surface}_34kPa_3mps", "eta_n_gain") > last(f"{surface}_310kPa_3mps", "eta_n_gain")
+    assert last("rough2_34kPa_3mps", "optimum_slip") > last("flat_34kPa_3mps", "optimum_slip")  # rougher: more slip
+    assert last("flat_34kPa_3mps", "optimum_slip") >= last("flat_310kPa_3mps", "optimum_slip")  # softer: more
+    assert last("flat_34kPa_3mps", "eta_n_gain") > 0.1 > last("flat_310kPa_3mps", "eta_n_gain")
     assert last("sine_34kPa_3mps", "resonance_speed_low") > 0 and last("flat_34kPa_3mps", "resonance_speed_low") == 0
+    # Where the wheel hops at every slip and pressure of the sweeps, nothing is recommended.
+    for name in ("rough2_310kPa_3mps", "rough2_138kPa_5mps", "classE_138kPa_5mps"):
+        est = by_name[name].estimates[-1]
+        assert est.state.header["validity"] == 2 and est.advice.values["invalid_points"] == len(SLIPS) + PRESSURE_POINTS
+        assert all(np.isnan(est.advice.values[k]) for k in ("optimum_slip", "best_pressure", "eta_n_gain"))
+    # On the sine at 34.5 kPa the wheel keeps contact, but from 80 kPa up it hops: a slip, no pressure.
+    sine = by_name["sine_34kPa_3mps"].estimates[-1].advice.values
+    assert 0.0 < sine["optimum_slip"] < 0.6 and np.isnan(sine["best_pressure"]) and sine["invalid_points"] >= PRESSURE_POINTS
 
 
 def _response_chain(values):
-    """Profile → enveloped → response frames of the stages, for an analytic class D road."""
+    """Profile → enveloped → response frames of the stages, for an analytic class B road (valid advice at 4 m/s)."""
     from roughtrac_ros.stages import EnvelopeStage, ProfileConfig, ProfileStage, ResponseStage
 
-    profile = ProfileStage(ProfileConfig.build(values | {"source": "synthetic", "road_class": "D"}))
+    profile = ProfileStage(ProfileConfig.build(values | {"source": "synthetic", "road_class": "B"}))
     tyre = TyreConfig.build(values)
     frame = profile.on_tick((100, 0), 100.0)
     return frame, ResponseStage(tyre).process(EnvelopeStage(tyre).process(frame, 100.0))

@@ -17,6 +17,7 @@ from roughtrac_ros import frames
 from roughtrac_ros.model import OperatingPoint, PowerLawRoad, SineRoad, Tyre, predict
 from roughtrac_ros.model import iso8608
 from roughtrac_ros.model.profile import random_profile
+from roughtrac_ros.model.validity import assess
 from roughtrac_ros.nodes.common import FRAME_QOS
 from roughtrac_ros.nodes.efficiency_estimator import EfficiencyEstimator
 from roughtrac_ros.nodes.enveloping_filter import EnvelopingFilter
@@ -163,16 +164,28 @@ def test_every_node_reports_diagnostics(graph):
     assert float({kv.key: kv.value for kv in _status(probe, "profile_publisher")[-1].values}["frame_rate_hz"]) > 5.0
 
 
-def test_resonance_warning_on_a_sine_road(graph):
+@pytest.mark.parametrize("amplitude, level, reasons", [
+    (0.002, DiagnosticStatus.WARN, "[resonance]"),  # in contact, but at the tyre's resonance: caution
+    (0.01, DiagnosticStatus.ERROR, "[lift_off, nonlinear_sigma, resonance]"),  # hopping: invalid
+])
+def test_resonance_and_validity_on_a_sine_road(graph, amplitude, level, reasons):
     fn = float(Tyre().at(137.9e3).natural_frequency)
-    _, probe = start(graph, sine_amplitude=0.01, sine_wavelength=0.8, speed=0.8 * fn)
+    _, probe = start(graph, sine_amplitude=amplitude, sine_wavelength=0.8, speed=0.8 * fn)
     wait_states(graph, probe, 2)
     graph.spin_until(lambda: _status(probe, "tyre_response") and _status(probe, "efficiency_estimator"), 4.0)
-    for n in ("tyre_response", "efficiency_estimator"):
-        status = _status(probe, n)[-1]
-        assert status.level == DiagnosticStatus.WARN and "resonance" in status.message
-    ref = predict(SineRoad(0.01, 0.8), OperatingPoint(137.9e3, 0.8 * fn, 0.2))
-    assert states(probe)[-1].values["eta_n"] == pytest.approx(ref.eta_n, rel=1e-12)
+    status = _status(probe, "tyre_response")[-1]
+    assert status.level == DiagnosticStatus.WARN and "resonance" in status.message
+    status = _status(probe, "efficiency_estimator")[-1]
+    assert status.level == level and reasons in status.message, status.message
+    values = {kv.key: kv.value for kv in status.values}
+    assert values["check_resonance"].startswith("caution") and values["validity"] in ("caution", "invalid")
+    ref = predict(SineRoad(amplitude, 0.8), OperatingPoint(137.9e3, 0.8 * fn, 0.2))
+    state = states(probe)[-1]
+    assert state.values["eta_n"] == pytest.approx(ref.eta_n, rel=1e-12)
+    assert state.header["validity"] == (1 if level == DiagnosticStatus.WARN else 2)  # the verdict rides in the header
+    want = assess(ref, resonance_ratio=1.0, periodic=True)
+    assert state.header["lift_off_probability"] == pytest.approx(want.lift_off_probability, rel=1e-9, abs=1e-15)
+    assert state.header["dbp_std_nonlinear"] == pytest.approx(want.dbp_std_nonlinear, rel=1e-9)
 
 
 # ------------------------------------------------------------------------- live vehicle inputs

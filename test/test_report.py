@@ -67,3 +67,25 @@ def test_report_of_a_bad_bag_is_one_line(tmp_path, capsys):
     assert main(["report", str(tmp_path / "missing"), "-o", str(tmp_path / "r.html")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "does not exist" in err and not (tmp_path / "r.html").exists()
+
+
+def test_report_marks_the_invalid_windows(page, tmp_path):
+    """Each window's verdict is in the table, the invalid ones counted in the alert, as replay finds them."""
+    from roughtrac_ros.bag.replay import replay_offline
+    from roughtrac_ros.parameters import defaults
+
+    for bag, html_page in (("sine_34kPa_3mps", page), ("rough2_310kPa_3mps", None)):
+        if html_page is None:
+            html_page = tmp_path / "rough2.html"
+            assert main(["report", str(BAGS / bag), "-o", str(html_page)]) == 0
+        text = html_page.read_text()
+        result = replay_offline(BAGS / bag, None, defaults())
+        summary = result.summary()
+        verdicts = re.findall(r'<tr class="(\w+)" data-verdict="(\w+)">', text)
+        assert [v for _, v in verdicts] == [["ok", "caution", "invalid"][int(e.state.header["validity"])]
+                                            for e in result.estimates]
+        invalid = summary["validity"]["invalid"]
+        assert invalid > 0  # both runs hop in some windows
+        assert f'data-invalid-windows="{invalid}"' in text and "not to be trusted" in text
+        assert f"{invalid} invalid windows" in text
+    assert "none valid" in text  # on rough2 at 310.3 kPa nothing is advised

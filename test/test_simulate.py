@@ -3,14 +3,15 @@
 Class-C road, 5 m/s, 137.9 kPa, 20 % slip. Agreement reached (4 seeds × 600 s): E[DBP] within
 0.05 %, σ of the linear part ε2ż + ε3z within 3 %, E[ż²] within 4 %. The full nonlinear eq. 4.19
 adds the ξc_T ż²/V fluctuation the thesis's linearisation drops: σ rises about 5 % here, which
-the Gaussian closed form simulate.nonlinear_std reproduces within 3 %.
+the Gaussian closed form validity.nonlinear_std reproduces within 3 %.
 """
 
 import numpy as np
 import pytest
 
 from roughtrac_ros.model import OperatingPoint, PowerLawRoad, Tyre, predict
-from roughtrac_ros.model.simulate import nonlinear_std, simulate
+from roughtrac_ros.model.simulate import simulate
+from roughtrac_ros.model.validity import nonlinear_std
 
 ROAD = PowerLawRoad.from_class("C")
 OP = OperatingPoint(137.9e3, 5.0, 0.2)

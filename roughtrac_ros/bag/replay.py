@@ -21,6 +21,7 @@ import numpy as np
 from .. import frames
 from ..frames import Frame
 from ..model.errors import RoughtracError
+from ..model.validity import LEVELS, Validity
 from ..pipeline import iso_letter
 from ..stages import EfficiencyStage, EnvelopeStage, ProfileConfig, ProfileStage, ResponseStage, TyreConfig
 from .cdr import flat
@@ -50,6 +51,7 @@ class Estimate:
     state: Frame
     advice: Frame | None = None
     profile: Frame | None = None
+    validity: Validity | None = None  # the verdict and its checks (the state's header holds the verdict)
 
     @property
     def time(self) -> float:
@@ -76,6 +78,8 @@ class ReplayResult:
         eta = np.array([e.eta_n for e in self.estimates])
         classes = Counter(iso_letter(e.state.field("iso_class")) for e in self.estimates)
         measured = np.array([m.field("eta_n") for m in self.measured])
+        verdicts = [LEVELS[int(e.state.header["validity"])] for e in self.estimates]
+        valid = np.array([v != "invalid" for v in verdicts], dtype=bool)
         out: dict[str, Any] = {
             "windows": len(self.estimates), "messages": self.messages, "measured_updates": len(self.measured),
             "iri_segments": [{"start_m": f.field("start"), "end_m": f.field("end"), "iri": f.field("iri")} for f in self.iri],
@@ -85,6 +89,11 @@ class ReplayResult:
             "eta_n_mean": float(eta.mean()) if eta.size else math.nan,
             "eta_n_min": float(eta.min()) if eta.size else math.nan,
             "eta_n_max": float(eta.max()) if eta.size else math.nan,
+            "validity": {level: sum(1 for v in verdicts if v == level) for level in LEVELS},
+            "eta_n_mean_valid": float(eta[valid].mean()) if valid.any() else None,
+            "invalid_windows": [{"sequence": e.sequence, "time_s": e.time,
+                                 "reasons": e.validity.reasons if e.validity is not None else ""}
+                                for e, v in zip(self.estimates, verdicts) if v == "invalid"],
             "rejected": dict(self.rejected), "out_of_range_readings": self.dropped_readings,
             "bag_seconds": self.bag_seconds, "wall_seconds": self.wall_seconds,
             "real_time_factor": self.bag_seconds / self.wall_seconds if self.wall_seconds > 0 else math.inf,
@@ -225,7 +234,8 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
                     state = by_topic.get("traction/state")
                     if state is not None:
                         result.estimates.append(Estimate(time_ns, int(state.header["sequence"]), state.field("eta_n"), state,
-                                                         by_topic.get("traction/advice"), by_topic["roughness/profile_psd"]))
+                                                         by_topic.get("traction/advice"), by_topic["roughness/profile_psd"],
+                                                         chain.efficiency.validity))
                     result.measured += [f for t, f in produced if t == "traction/measured_state"]
                     result.iri += [f for t, f in produced if t == "roughness/iri"]
                     if writer is not None:

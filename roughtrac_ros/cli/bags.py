@@ -34,10 +34,17 @@ def cmd_replay(args: argparse.Namespace) -> int:
     print(f"{args.bag}: {s['windows']} windows over {s['bag_seconds']:.1f} s of bag, road class {s['road_class']} "
           f"({', '.join(f'{k} {v}' for k, v in sorted(s['classes'].items()))})")
     print(f"  η_n mean {s['eta_n_mean']:.4f}, range {s['eta_n_min']:.4f}..{s['eta_n_max']:.4f}")
+    counts = s["validity"]
+    print(f"  verdicts: {counts['ok']} ok, {counts['caution']} caution, {counts['invalid']} invalid"
+          + ("" if s["eta_n_mean_valid"] is None else f"; η_n mean over the windows not invalid {s['eta_n_mean_valid']:.4f}"))
     print(f"  {s['messages']} messages in {s['wall_seconds']:.2f} s: {s['real_time_factor']:.0f}× real time"
           + (f"; dropped: {s['rejected']}" if s["rejected"] else "") + f"; out-of-range readings {s['out_of_range_readings']}")
     if "output" in s:
         print(f"  wrote {s['output']}")
+    if s["invalid_windows"]:
+        reasons = sorted({r for w in s["invalid_windows"] for r in w["reasons"].split(", ") if r})
+        warn(f"{len(s['invalid_windows'])} of {s['windows']} windows are outside the model's assumptions "
+              f"({', '.join(reasons)}): their η_n is not to be trusted (see the report)")
     return 0
 
 

@@ -15,6 +15,7 @@ from ..model.response import FrequencyBand
 from ..model.road import PowerLawRoad, Road, SineRoad, SmoothRoad
 from ..model.traction import OperatingPoint, Prediction, predict
 from ..model.tyre import Tyre
+from ..model.validity import road_verdict
 from ..outputs import Staged, checked_target, file_starts_with
 from .common import (SEED, add_model_options, add_operating_point, add_overwrite, emit, finite_or_raise, number)
 
@@ -83,11 +84,14 @@ def cmd_predict(args: argparse.Namespace) -> int:
     """``roughtrac predict``."""
     from ..model.sweep import road_label
 
-    road = road_of(args)
-    result = predict(road, operating_point_of(args), tyre_of(args), envelope_of(args), band_of(args))
-    payload = result.as_dict() | {"road": road_label(road), "envelope": args.envelope}
+    road, tyre, envelope, band = road_of(args), tyre_of(args), envelope_of(args), band_of(args)
+    result = predict(road, operating_point_of(args), tyre, envelope, band)
+    validity = road_verdict(road, result, tyre, envelope, band)
+    payload = result.as_dict() | {"road": road_label(road), "envelope": args.envelope, "validity": validity.as_dict()}
     rows = [("road", road_label(road), ""), ("envelope", args.envelope, "")] + prediction_rows(result)
-    emit(args, payload, rows)
+    rows += [("validity", validity.verdict, f"(lift-off {validity.lift_off_probability:.2%}, σ_DBP with ż² term "
+                                            f"{validity.dbp_std_nonlinear:.3g} N, η_n {validity.eta_n_nonlinear:.4f})")]
+    emit(args, payload, rows, validity.warnings)
     return 0
 
 
@@ -96,20 +100,31 @@ def cmd_advise(args: argparse.Namespace) -> int:
     from ..model.advice import advise
     from ..model.sweep import road_label
 
-    road = road_of(args)
-    result = advise(road, operating_point_of(args), tuple(args.pressure_range), tyre_of(args), envelope_of(args), band_of(args))
-    payload = result.as_dict() | {"road": road_label(road), "pressure": args.pressure, "speed": args.speed, "slip": args.slip}
-    band = result.resonance_speed_band
+    road, tyre, envelope, band = road_of(args), tyre_of(args), envelope_of(args), band_of(args)
+    op = operating_point_of(args)
+    validity = road_verdict(road, predict(road, op, tyre, envelope, band), tyre, envelope, band)
+    result = advise(road, op, tuple(args.pressure_range), tyre, envelope, band,
+                    band_fraction=validity.band_fraction)
+    payload = result.as_dict() | {"road": road_label(road), "pressure": args.pressure, "speed": args.speed, "slip": args.slip,
+                                  "validity": validity.as_dict()}
+    resonance = result.resonance_speed_band
+
+    def shown(value: float | None, text: str) -> str:
+        return "none valid" if value is None else text
+
     rows = [
         ("road", road_label(road), ""),
-        ("optimum slip", f"{result.optimum_slip:.3f}", f"(η_n {result.eta_n_at_optimum_slip:.4f})"),
-        ("best pressure in range", f"{result.best_pressure / 1e3:.1f}", f"kPa (η_n {result.eta_n_at_best_pressure:.4f})"),
-        ("η_n now", f"{result.eta_n_now:.4f}", ""),
-        ("η_n gain at best pressure", f"{result.eta_n_gain:+.4f}", ""),
-        ("resonance speed band", "none" if band is None else f"{band[0]:.2f}..{band[1]:.2f}",
-         "m/s" if band else "(no periodic component)"),
+        ("optimum slip", shown(result.optimum_slip, f"{result.optimum_slip or 0:.3f}"),
+         "" if result.eta_n_at_optimum_slip is None else f"(η_n {result.eta_n_at_optimum_slip:.4f})"),
+        ("best pressure in range", shown(result.best_pressure, f"{(result.best_pressure or 0) / 1e3:.1f}"),
+         "" if result.eta_n_at_best_pressure is None else f"kPa (η_n {result.eta_n_at_best_pressure:.4f})"),
+        ("η_n now", f"{result.eta_n_now:.4f}", f"(verdict {validity.verdict})"),
+        ("η_n gain at best pressure", shown(result.eta_n_gain, f"{result.eta_n_gain or 0:+.4f}"), ""),
+        ("resonance speed band", "none" if resonance is None else f"{resonance[0]:.2f}..{resonance[1]:.2f}",
+         "m/s" if resonance else "(no periodic component)"),
+        ("advice skips", f"{result.invalid_points}", "operating points whose verdict is invalid"),
     ]
-    emit(args, payload, rows)
+    emit(args, payload, rows, validity.warnings)
     return 0
 
 
@@ -191,9 +206,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``roughtrac simulate``: the time-domain run beside the prediction."""
-    from ..model.simulate import nonlinear_std, simulate, simulation_samples
+    from ..model.simulate import simulate, simulation_samples
     from ..model.sweep import road_label
-    from ..model.traction import drawbar_coefficients, wheel_speed
 
     road = road_of(args)
     if not isinstance(road, (PowerLawRoad, SineRoad)):
@@ -208,30 +222,35 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                              f"{SIMULATION_SAMPLES:.0e} (about 1 GB) this command holds: at most {longest:.0f} s at this speed")
     sim = simulate(road, op, tyre, duration=args.duration, seed=args.seed, band=band)
     pred = predict(road, op, tyre, envelope_of(args), band)
-    state = tyre.at(args.pressure)
-    coeff = drawbar_coefficients(sim.torque, wheel_speed(args.speed, state.rolling_radius, args.slip), args.speed, state)
-    pred_nl = float(nonlinear_std(pred.dbp_std, pred.zdot_ms, coeff.damping_loss))
+    validity = road_verdict(road, pred, tyre, envelope_of(args), band)
     payload = {
         "prediction": pred.as_dict(),
         "simulation": {"dbp_mean": sim.dbp_mean, "dbp_std": sim.dbp_std, "dbp_linear_std": sim.dbp_linear_std,
-                       "zdot_ms": sim.zdot_ms, "eta_n": sim.eta_n, "duration": args.duration, "seed": args.seed},
-        "dbp_std_with_quadratic_term": pred_nl,
+                       "zdot_ms": sim.zdot_ms, "eta_n": sim.eta_n, "lift_off_fraction": sim.lift_off_fraction,
+                       "duration": args.duration, "seed": args.seed},
+        "dbp_std_with_quadratic_term": validity.dbp_std_nonlinear,
+        "validity": validity.as_dict(),
     }
     finite_or_raise(payload)
     if args.json:
         print(json.dumps(payload, indent=2))
         return 0
     print(f"road {road_label(road)}, {args.pressure:g} Pa, {args.speed:g} m/s, slip {args.slip:g}, {args.duration:g} s")
-    print(f"{'':<34}{'prediction':>14}{'simulation':>14}{'ratio':>9}")
+    print(f"{'':<38}{'prediction':>10}{'simulation':>14}{'ratio':>9}")
     for name, a, b in (
         ("E[DBP] [N]", pred.dbp_mean, sim.dbp_mean),
         ("σ of ε2ż + ε3z [N] (linearised)", pred.dbp_std, sim.dbp_linear_std),
-        ("σ of eq. 4.19 [N] (nonlinear)", pred_nl, sim.dbp_std),
+        ("σ of eq. 4.19 [N] (nonlinear)", validity.dbp_std_nonlinear, sim.dbp_std),
         ("E[ż²] [m²/s²]", pred.zdot_ms, sim.zdot_ms),
-        ("η_n", pred.eta_n, sim.eta_n),
+        ("η_n (linearised; simulated nonlinear)", pred.eta_n, sim.eta_n),
+        ("η_n with the ż² term", validity.eta_n_nonlinear, sim.eta_n),
+        ("share of time with load < 0", validity.lift_off_probability, sim.lift_off_fraction),
     ):
         ratio = f"{b / a:>9.4f}" if a != 0 else f"{'—':>9}"
-        print(f"{name:<34}{float(a):>14.5g}{float(b):>14.5g}{ratio}")
+        print(f"{name:<38}{float(a):>10.5g}{float(b):>14.5g}{ratio}")
+    print(f"validity {validity.verdict}" + (f" ({validity.reasons})" if validity.reasons else ""))
+    for line in validity.warnings:
+        print(f"warning: {line}")
     return 0
 
 

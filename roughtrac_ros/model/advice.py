@@ -13,25 +13,27 @@ from .errors import RoughtracError, positive
 from .response import Band, GridBand
 from .road import Road, SineRoad, TabulatedRoad
 from .traction import OperatingPoint, predict
+from .validity import RESONANCE, invalid_mask
 from .tyre import Tyre
 
 SLIPS = np.linspace(0.005, 0.595, 60)  # 1 % steps: finer than an operator can hold
 PRESSURE_POINTS = 24  # ~10 kPa steps over a typical range, as coarse as inflation systems
-RESONANCE_BAND = 0.15  # ± share of f_n around V/λ = f_n, as the diagnostics warn
 
 
 @dataclass(frozen=True)
 class Advice:
-    """Advice for one road and operating point."""
+    """Advice for one road and operating point; None where no point of a sweep has a valid
+    prediction (the advice never recommends one whose verdict is invalid)."""
 
-    optimum_slip: float  # 1
-    eta_n_at_optimum_slip: float
-    best_pressure: float  # Pa, within the range
-    eta_n_at_best_pressure: float
+    optimum_slip: float | None  # 1
+    eta_n_at_optimum_slip: float | None
+    best_pressure: float | None  # Pa, within the range
+    eta_n_at_best_pressure: float | None
     eta_n_now: float
-    eta_n_gain: float  # from the current pressure to the best, at the current speed and slip
+    eta_n_gain: float | None  # from the current pressure to the best, at the current speed and slip
     resonance_speed_band: tuple[float, float] | None  # m/s, or None without a dominant wavelength
     dominant_wavelength: float  # m, 0 when none
+    invalid_points: int = 0  # sweep points skipped for an invalid verdict
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready values."""
@@ -53,8 +55,12 @@ def advise(
     envelope: Envelope | None = None,
     band: Band | None = None,
     wavelength: float | None = None,
+    band_fraction: float = 0.0,
+    periodic: bool | None = None,
 ) -> Advice:
-    """Optimum slip, best pressure in ``pressure_range`` [Pa] and the resonance speed band [m/s]."""
+    """Optimum slip, best pressure in ``pressure_range`` [Pa] and the resonance speed band [m/s];
+    ``band_fraction`` is the share of the excitation outside the band at this speed, ``periodic``
+    whether the load is a sinusoid (default: a SineRoad), as the verdict (validity.assess) takes them."""
     tyre = tyre or Tyre()
     lo, hi = (float(x) for x in positive("advice pressure range", pressure_range, "Pa"))
     if not lo < hi:
@@ -64,22 +70,25 @@ def advise(
     # Torque depends on slip; a torque measured at this slip says nothing of other slips, so the
     # slip sweep uses the thesis's torque-slip model (with a fixed torque η only falls with slip).
     by_slip = predict(road, OperatingPoint(pressure, speed, SLIPS), tyre, envelope, band)
-    slip_eta = np.asarray(by_slip.eta_n)
-    i = int(np.argmax(slip_eta))
+    periodic = isinstance(road, SineRoad) if periodic is None else periodic
+    slip_eta = np.where(invalid_mask(by_slip, band_fraction, periodic), -np.inf, np.asarray(by_slip.eta_n))
     pressures = np.linspace(lo, hi, PRESSURE_POINTS)
     by_pressure = predict(road, OperatingPoint(pressures, speed, slip, op.torque), tyre, envelope, band)
-    pressure_eta = np.asarray(by_pressure.eta_n)
-    j = int(np.argmax(pressure_eta))
+    pressure_eta = np.where(invalid_mask(by_pressure, band_fraction, periodic), -np.inf, np.asarray(by_pressure.eta_n))
+    skipped = int(np.sum(np.isinf(slip_eta)) + np.sum(np.isinf(pressure_eta)))
+    i = int(np.argmax(slip_eta)) if np.isfinite(slip_eta).any() else None
+    j = int(np.argmax(pressure_eta)) if np.isfinite(pressure_eta).any() else None
     lam = dominant_wavelength(road) if wavelength is None else float(wavelength)
     resonance = None
     if lam > 0.0:
         v_res = lam * float(tyre.at(pressure).natural_frequency)  # V/λ = f_n
-        resonance = (v_res * (1.0 - RESONANCE_BAND), v_res * (1.0 + RESONANCE_BAND))
+        resonance = (v_res * (1.0 - RESONANCE), v_res * (1.0 + RESONANCE))  # as the verdict warns
     return Advice(
-        optimum_slip=float(SLIPS[i]), eta_n_at_optimum_slip=float(slip_eta[i]),
-        best_pressure=float(pressures[j]), eta_n_at_best_pressure=float(pressure_eta[j]),
-        eta_n_now=float(now.eta_n), eta_n_gain=float(pressure_eta[j] - now.eta_n),
-        resonance_speed_band=resonance, dominant_wavelength=lam,
+        optimum_slip=None if i is None else float(SLIPS[i]), eta_n_at_optimum_slip=None if i is None else float(slip_eta[i]),
+        best_pressure=None if j is None else float(pressures[j]),
+        eta_n_at_best_pressure=None if j is None else float(pressure_eta[j]),
+        eta_n_now=float(now.eta_n), eta_n_gain=None if j is None else float(pressure_eta[j] - now.eta_n),
+        resonance_speed_band=resonance, dominant_wavelength=lam, invalid_points=skipped,
     )
 
 

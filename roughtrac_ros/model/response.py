@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -9,7 +10,7 @@ import numpy as np
 from .envelope import Envelope
 from .errors import RoughtracError, positive
 from .limits import check
-from .road import RandomRoad, SineRoad
+from .road import RandomRoad, Road, SineRoad, SmoothRoad
 from .tyre import TyreState
 
 
@@ -122,3 +123,38 @@ def sine_response(road: SineRoad, state: TyreState, envelope: Envelope, speed: n
     m, k, c = state.mass, state.stiffness, state.damping
     amplitude = m * h * w**2 / np.sqrt((k - m * w**2) ** 2 + (c * w) ** 2)  # eq. D.2.5
     return SineResponse(amplitude=amplitude, excitation=w, effective_height=h)
+
+
+ROAD_TOP = 50.0  # c/m: shorter waves than 2 cm are enveloped away by any tyre
+BELOW = 1e-3  # the lower piece spans three decades below the band (z → 0 as (f/f_n)² there)
+OUTSIDE_NODES = 33  # per piece, log-spaced, Simpson's rule: resolves the sinc² lobes to 0.5 %
+_UNIT = np.linspace(0.0, 1.0, OUTSIDE_NODES)
+_SIMPSON = np.array([1.0] + [4.0, 2.0] * ((OUTSIDE_NODES - 3) // 2) + [4.0, 1.0]) / 3.0
+
+
+def outside_kernel(state: TyreState, envelope: Envelope, speed: float, low: float, high: float) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes Ω [c/m] and weights such that ``weights · S_y1(Ω)`` is the E[ż²] [m²/s²] a road of
+    spatial PSD S_y1 excites outside the band low..high [Hz] at ``speed`` [m/s]: the integral
+    ∫ (2πf)² |H_z/y2|² |H_E|² S_y1(f/V)/V df (eqs. 2.3-2.4, 3.2, 4.33) from low/1000 to low and
+    from high up to Ω = 50 c/m, by Simpson's rule in ln f."""
+    top = ROAD_TOP * speed
+    spans = [(low * BELOW, low)] + ([(high, top)] if top > high else [])
+    # ∫ g df = ∫ g·f d(ln f): on a log grid each piece's nodes are equally spaced in ln f.
+    f = np.concatenate([a * (b / a) ** _UNIT for a, b in spans])
+    steps = np.concatenate([_SIMPSON * (math.log(b / a) / (OUTSIDE_NODES - 1)) for a, b in spans])
+    omega = f / speed
+    gain = envelope.gain(omega, state.half_contact, state.pressure)
+    weights = steps * f * (2.0 * np.pi * f) ** 2 * vertical_gain_sq(f, state.natural_frequency, state.damping_ratio) * gain**2 / speed
+    return omega, np.asarray(weights, dtype=float)
+
+
+def excitation_outside(road: Road, state: TyreState, envelope: Envelope, speed: float, low: float, high: float) -> float:
+    """E[ż²] [m²/s²] the road excites outside the band low..high [Hz] at ``speed`` [m/s]
+    (``outside_kernel``); a sine's tone outside the band counts as inf."""
+    if isinstance(road, SmoothRoad):
+        return 0.0
+    if isinstance(road, SineRoad):
+        tone = speed / road.wavelength
+        return 0.0 if low <= tone <= high else math.inf
+    omega, weights = outside_kernel(state, envelope, speed, low, high)
+    return float(np.dot(weights, road.spatial_psd(omega)))

@@ -34,6 +34,7 @@ class Simulation:
     zdot: np.ndarray  # m/s
     dbp: np.ndarray  # nonlinear eq. 4.19, N
     dbp_linear: np.ndarray  # equivalent-linear eq. 4.21, N
+    load: np.ndarray  # contact load mg + c_T ż + k_T z of eq. 4.18, N (negative: the wheel would lift off)
     torque: float  # N·m
     omega: float  # rad/s
     speed: float  # m/s
@@ -57,6 +58,11 @@ class Simulation:
     def dbp_linear_std(self) -> float:
         """Standard deviation of ε2 ż + ε3 z [N], the part the PSD path predicts."""
         return float(np.std(self.dbp_linear))
+
+    @property
+    def lift_off_fraction(self) -> float:
+        """Share [1] of the samples whose contact load is negative."""
+        return float(np.mean(self.load < 0.0))
 
     @property
     def eta_n(self) -> float:
@@ -133,6 +139,7 @@ def simulate(
         zdot=zdot[keep],
         dbp=dbp[keep],
         dbp_linear=linear[keep],
+        load=load[keep],
         torque=torque,
         omega=omega,
         speed=speed,
@@ -151,11 +158,3 @@ def _base_excited(state: TyreState, y2: np.ndarray, y2dot: np.ndarray, dt: float
         for j in range(2):
             outputs[j] += signal.lfilter(num[j], den, u)
     return outputs[0], outputs[1]
-
-
-def nonlinear_std(linear_std: float | np.ndarray, zdot_ms: float | np.ndarray, damping_loss: float | np.ndarray) -> np.ndarray:
-    """σ of eq. 4.19 including the ξ c_T ż²/V term the linearisation drops, for Gaussian ż.
-
-    ż² is uncorrelated with ε2 ż + ε3 z (odd moments vanish) and Var(ż²) = 2 E[ż²]².
-    """
-    return np.sqrt(np.asarray(linear_std) ** 2 + 2.0 * (np.asarray(damping_loss) * np.asarray(zdot_ms)) ** 2)

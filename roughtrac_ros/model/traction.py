@@ -7,7 +7,6 @@ in one call.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -87,11 +86,23 @@ def drawbar_coefficients(torque: Numeric, omega: Numeric, speed: Numeric, state:
     )
 
 
-def dbp_variance(f: np.ndarray, s_z: np.ndarray, weights: np.ndarray, coeff: DrawbarCoefficients) -> np.ndarray:
-    """σ²_DBP [N²] = ∫ |ε3 + i2πf ε2|²·S_z df (eqs. 4.20, 4.28, 5.8)."""
-    e2 = np.asarray(coeff.eps2)[..., None]
-    e3 = np.asarray(coeff.eps3)[..., None]
-    return np.sum((e3**2 + (2.0 * np.pi * f * e2) ** 2) * s_z * weights, axis=-1)
+@dataclass(frozen=True)
+class Moments:
+    """The response's second moments: E[z²] [m²] and E[ż²] [m²/s²] over the band."""
+
+    z_ms: Numeric
+    zdot_ms: Numeric
+
+
+def response_moments(f: np.ndarray, s_z: np.ndarray, weights: np.ndarray) -> Moments:
+    """E[z²] = ∫ S_z df and E[ż²] = ∫ (2πf)² S_z df (eqs. D.2.14-D.2.15) on a band grid."""
+    return Moments(z_ms=np.sum(s_z * weights, axis=-1), zdot_ms=velocity_variance(f, s_z, weights))
+
+
+def dbp_variance(moments: Moments, coeff: DrawbarCoefficients) -> Numeric:
+    """σ²_DBP [N²] = ∫ |ε3 + i2πf ε2|²·S_z df = ε3² E[z²] + ε2² E[ż²] (eqs. 4.20, 4.28, 5.8):
+    z and ż are in quadrature, so their cross-spectrum adds nothing to the variance."""
+    return coeff.eps3**2 * moments.z_ms + coeff.eps2**2 * moments.zdot_ms
 
 
 @dataclass(frozen=True)
@@ -103,6 +114,10 @@ class Prediction:
     dbp_mean: Numeric  # N, eq. 4.26 ε1
     dbp_std: Numeric  # N, eq. 5.8
     zdot_ms: Numeric  # E[ż²], m²/s²
+    z_ms: Numeric  # E[z²], m²
+    load_std: Numeric  # σ of the dynamic wheel load c_T ż + k_T z, N
+    static_load: Numeric  # mg, N
+    damping_loss: Numeric  # ξ c_T / V, N·s²/m²: the coefficient of ż² in eq. 4.19
     omega: Numeric  # rad/s
     torque: Numeric  # N·m
     natural_frequency: Numeric  # Hz
@@ -133,8 +148,7 @@ def traction_from_response(
     s_z = finite_array("response PSD", s_z)
     if np.any(s_z < 0.0):
         raise RoughtracError("response PSD must be non-negative")
-    zdot_ms = velocity_variance(f, s_z, weights)
-    return _finish(state, op, lambda coeff: (zdot_ms, dbp_variance(f, s_z, weights, coeff)))
+    return _finish(state, op, response_moments(f, s_z, weights))
 
 
 def predict(
@@ -152,16 +166,11 @@ def predict(
     state = tyre.at(op.pressure)
     if isinstance(road, SmoothRoad):
         zero = np.zeros(np.broadcast(op.pressure, op.speed, op.slip).shape)
-        return _finish(state, op, lambda coeff: (zero, zero))  # eqs. 5.1-5.2
+        return _finish(state, op, Moments(zero, zero))  # eqs. 5.1-5.2
     if isinstance(road, SineRoad):
         resp = sine_response(road, state, envelope, np.asarray(op.speed, dtype=float))
-        zdot_ms = 0.5 * resp.amplitude**2 * resp.excitation**2  # eq. D.2.6
-
-        def sine_terms(coeff: DrawbarCoefficients) -> tuple[np.ndarray, np.ndarray]:
-            var = 0.5 * resp.amplitude**2 * ((coeff.eps2 * resp.excitation) ** 2 + coeff.eps3**2)  # eq. D.2.9
-            return zdot_ms, var
-
-        return _finish(state, op, sine_terms)
+        # z = Z sin ωt: E[z²] = Z²/2, E[ż²] = Z²ω²/2 (eq. D.2.6), and σ²_DBP = Z²(ε2²ω² + ε3²)/2 (eq. D.2.9)
+        return _finish(state, op, Moments(0.5 * resp.amplitude**2, 0.5 * resp.amplitude**2 * resp.excitation**2))
     if isinstance(road, (PowerLawRoad, TabulatedRoad)):
         f, w = band.grid(), band.weights()
         s_y2 = enveloped_temporal_psd(road, state, envelope, np.asarray(op.speed, dtype=float), f)
@@ -169,15 +178,16 @@ def predict(
     raise RoughtracError(f"unknown road description {road!r}")
 
 
-def _finish(state: TyreState, op: OperatingPoint, terms: Callable[[DrawbarCoefficients], tuple[Numeric, Numeric]]) -> Prediction:
+def _finish(state: TyreState, op: OperatingPoint, moments: Moments) -> Prediction:
     speed = np.asarray(op.speed, dtype=float)
     slip = np.asarray(op.slip, dtype=float)
     torque = op.drive_torque()
     omega = wheel_speed(speed, state.rolling_radius, slip)
     coeff = drawbar_coefficients(torque, omega, speed, state)
-    zdot_ms, var = terms(coeff)
-    mean = coeff.smooth_mean - coeff.damping_loss * zdot_ms  # eq. 4.26 ε1, eq. 5.7
-    std = np.sqrt(np.maximum(var, 0.0))
+    mean = coeff.smooth_mean - coeff.damping_loss * moments.zdot_ms  # eq. 4.26 ε1, eq. 5.7
+    std = np.sqrt(np.maximum(dbp_variance(moments, coeff), 0.0))
+    # The dynamic load c_T ż + k_T z of eq. 4.18 has the variance k_T² E[z²] + c_T² E[ż²] (as σ_DBP).
+    load_std = np.sqrt(state.stiffness**2 * moments.z_ms + state.damping**2 * moments.zdot_ms)
     eta, eta_n = efficiencies(mean, std, speed, torque, omega)
     shape = np.broadcast(mean, std, eta_n, state.pressure, speed, slip).shape
 
@@ -189,7 +199,11 @@ def _finish(state: TyreState, op: OperatingPoint, terms: Callable[[DrawbarCoeffi
         eta=out(eta),
         dbp_mean=out(mean),
         dbp_std=out(std),
-        zdot_ms=out(zdot_ms),
+        zdot_ms=out(moments.zdot_ms),
+        z_ms=out(moments.z_ms),
+        load_std=out(load_std),
+        static_load=out(state.load),
+        damping_loss=out(coeff.damping_loss),
         omega=out(omega),
         torque=out(torque),
         natural_frequency=out(state.natural_frequency),

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -31,6 +32,7 @@ class Tyre:
     stiffness: float | None = None  # N/m; default eq. 6.2
     damping_ratio: float | None = None  # 1; default eq. 6.4
     contact_coefficient: float | None = None  # q in m/N^0.5; default eq. 6.3
+    pressure_range: tuple[float, float] = (34.5e3, 310.3e3)  # Pa, where the laws were measured (§6.3)
 
     def __post_init__(self) -> None:
         for name in ("mass", "outer_radius", "section_height", "width", "recovery_constant"):
@@ -39,7 +41,7 @@ class Tyre:
             if getattr(self, name) is not None:
                 check(f"tyre {name}", getattr(self, name))
 
-    def with_overrides(self, **overrides: float | None) -> "Tyre":
+    def with_overrides(self, **overrides: Any) -> "Tyre":
         """Copy with the given fields replaced (``None`` values are ignored)."""
         return replace(self, **{k: v for k, v in overrides.items() if v is not None})
 

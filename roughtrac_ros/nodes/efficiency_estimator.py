@@ -20,9 +20,9 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 from .. import frames
 from ..model.errors import RoughtracError
-from ..pipeline import iso_letter, near_resonance, resonance_ratio
+from ..pipeline import iso_letter
 from ..stages import EfficiencyStage, TyreConfig
-from .common import OK, SENSOR_QOS, WARN, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode, spin_main, stamp_of, topic
+from .common import ERROR, OK, SENSOR_QOS, WARN, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode, spin_main, stamp_of, topic
 from .params import BAND, COMMON, ENVELOPE, OPERATING, TYRE
 
 
@@ -116,13 +116,21 @@ class EfficiencyEstimatorLogic(NodeLogic):
             values["predicted_minus_measured_eta_n"] = float(pred.eta_n) - stage.measured.eta_n
         if stage.advice is not None:
             a = stage.advice
-            values |= {"advice_optimum_slip": a.optimum_slip, "advice_best_pressure_pa": a.best_pressure,
-                       "advice_eta_n_gain": a.eta_n_gain,
+            none = "none valid"  # every point of that sweep has an invalid verdict
+            values |= {"advice_optimum_slip": none if a.optimum_slip is None else a.optimum_slip,
+                       "advice_best_pressure_pa": none if a.best_pressure is None else a.best_pressure,
+                       "advice_eta_n_gain": none if a.eta_n_gain is None else a.eta_n_gain,
+                       "advice_invalid_points": a.invalid_points,
                        "advice_resonance_speed_band_mps": "none" if a.resonance_speed_band is None
                        else f"{a.resonance_speed_band[0]:.2f}..{a.resonance_speed_band[1]:.2f}"}
-        ratio = resonance_ratio(h, stage.config.tyre)
-        if near_resonance(ratio):
-            return WARN, f"near vertical resonance (V/λ = {ratio:.2f} f_n): η_n {float(pred.eta_n):.3f}", values
+        validity = stage.last["validity"]
+        values |= {"validity": validity.verdict, "lift_off_probability": validity.lift_off_probability,
+                   "dbp_std_nonlinear_n": validity.dbp_std_nonlinear, "eta_n_nonlinear": validity.eta_n_nonlinear}
+        values |= {f"check_{c.code}": f"{c.level} ({c.value:.4g}, limit {c.limit:.4g})" for c in validity.checks}
+        if validity.verdict == "invalid":
+            return ERROR, f"model invalid here [{validity.reasons}]: {validity.first_reason}", values
+        if validity.verdict == "caution":
+            return WARN, f"η_n {float(pred.eta_n):.3f} with caution [{validity.reasons}]: {validity.first_reason}", values
         if stage.last["wheel_source"] == "stale":
             return WARN, "joint_states stale: using parameters slip and torque", values
         return OK, f"η_n {float(pred.eta_n):.3f} on class {iso_letter(h['iso_class'])}", values
