@@ -28,17 +28,19 @@
     inflation_pressure: 137900.0  # Pa
     wheel_joint: wheel         # joint of joint_states: velocity [rad/s], effort [N·m]
     stale_timeout: 0.5         # s
-    # --- tyre (defaults: Michelin 7:00 R16 XCL, thesis ch. 6); 0 = the fitted pressure law
-    tyre_mass: 200.0           # kg on the wheel
-    tyre_radius: 0.374         # m
-    tyre_section_height: 0.17  # m
+    # --- tyre: a tyre file (config/tyres/), or the thesis's Michelin 7:00 R16 XCL when empty;
+    #     each value below at 0 keeps the tyre's own (a law in the pressure), any other holds at every pressure
+    tyre_file: ""              # e.g. config/tyres/bias_7.50-16_8pr.yaml
+    tyre_mass: 200.0           # kg on the wheel (static load N = m g)
+    tyre_radius: 0.0           # m
+    tyre_section_height: 0.0   # m
     tyre_stiffness: 0.0        # N/m
     tyre_damping_ratio: 0.0
     tyre_contact_coefficient: 0.0  # m/N^0.5
-    tyre_recovery_constant: 7.0    # 7 radial, 15 bias
+    tyre_recovery_constant: 0.0    # 7 radial, 15 bias
     # --- enveloping and prediction band
     envelope: rect             # rect | exp | none
-    envelope_a: 0.0            # c/m; 0 = Table 7.3
+    envelope_a: 0.0            # c/m; 0 = the tyre's table (Table 7.3)
     envelope_b: 0.0
     band_low: 0.1              # Hz
     band_high: 20.0            # Hz

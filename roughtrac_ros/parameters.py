@@ -67,17 +67,19 @@ class Spec:
 TYRE = {
     "inflation_pressure": Spec(137.9e3, "tyre inflation pressure [Pa] (fallback when tyre_pressure is absent or stale)", *_range("inflation pressure")),
     "tyre_mass": Spec(200.0, "mass carried by the wheel [kg] (static load N = m g)", *_range("tyre mass")),
-    "tyre_radius": Spec(0.374, "undeflected tyre radius r_o [m]", *_range("tyre outer_radius")),
-    "tyre_section_height": Spec(0.17, "tyre section height H [m]", *_range("tyre section_height")),
-    "tyre_stiffness": Spec(0.0, "vertical stiffness k_T [N/m]; 0 = eq. 6.2 law of the 7:00 R16 XCL", 0.0, 1e9),
-    "tyre_damping_ratio": Spec(0.0, "damping ratio zeta [1]; 0 = eq. 6.4 law", 0.0, 10.0),
-    "tyre_contact_coefficient": Spec(0.0, "contact-length coefficient q [m/N^0.5]; 0 = eq. 6.3 law", 0.0, 1.0),
-    "tyre_recovery_constant": Spec(7.0, "A in xi = 1 - exp(-A D/H): 7 radial, 15 bias [1]", *_range("tyre recovery_constant")),
+    "tyre_file": Spec("", "tyre file (YAML, config/tyres/README.md); empty = the thesis's 7:00 R16 XCL"),
+    "tyre_radius": Spec(0.0, "undeflected tyre radius r_o [m]; 0 = the tyre's", 0.0, LIMITS["tyre outer_radius"].high),
+    "tyre_section_height": Spec(0.0, "tyre section height H [m]; 0 = the tyre's", 0.0, LIMITS["tyre section_height"].high),
+    "tyre_stiffness": Spec(0.0, "vertical stiffness k_T [N/m] at every pressure; 0 = the tyre's law (eq. 6.2)", 0.0, 1e9),
+    "tyre_damping_ratio": Spec(0.0, "damping ratio zeta [1] at every pressure; 0 = the tyre's law (eq. 6.4)", 0.0, 10.0),
+    "tyre_contact_coefficient": Spec(0.0, "contact-length coefficient q [m/N^0.5] at every pressure; 0 = the tyre's law (eq. 6.3)", 0.0, 1.0),
+    "tyre_recovery_constant": Spec(0.0, "A in xi = 1 - exp(-A D/H): 7 radial, 15 bias [1]; 0 = the tyre's", 0.0,
+                                   LIMITS["tyre recovery_constant"].high),
 }
 ENVELOPE = {
     "envelope": Spec("rect", "enveloping filter: rect (contact length), exp (eq. 3.6) or none", choices=("rect", "exp", "none")),
-    "envelope_a": Spec(0.0, "exponential envelope a [c/m]; 0 = Table 7.3", 0.0, 1e3),
-    "envelope_b": Spec(0.0, "exponential envelope b [1]; 0 = Table 7.3", 0.0, 20.0),
+    "envelope_a": Spec(0.0, "exponential envelope a [c/m]; 0 = the tyre's table (Table 7.3)", 0.0, 1e3),
+    "envelope_b": Spec(0.0, "exponential envelope b [1]; 0 = the tyre's table (Table 7.3)", 0.0, 20.0),
 }
 BAND = {
     "band_low": Spec(0.1, "low edge of the prediction band [Hz] (eq. 5.8)", *_range("band low edge")),

@@ -82,3 +82,44 @@ def psd_figure(omega: np.ndarray, psd: np.ndarray, fit_line: tuple[np.ndarray, n
     fig.tight_layout()
     save(fig, path, fmt)
     plt.close(fig)
+
+
+def tyre_fit_figure(load_deflection: dict[str, np.ndarray], footprint: dict[str, np.ndarray], damping: Any, tyre: Any,
+                    path: Path) -> None:
+    """The tests and the fitted laws: k_T = N/D, q = 2d/√N and ζ of each test against P, with the
+    law through them, and the residuals of the three fits."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(9.0, 6.6), dpi=100)
+    low, high = tyre.pressure_range
+    grid = np.geomspace(low, high, 100)
+    p = load_deflection["pressure_pa"]
+    ax = axes[0, 0]
+    ax.plot(p / 1e3, load_deflection["load_n"] / load_deflection["deflection_m"] / 1e3, ".", alpha=0.6, label="N/D of each point")
+    ax.plot(grid / 1e3, tyre.stiffness_law(grid) / 1e3, "-", label="k_T = a + b·P (eq. 6.2)")
+    ax.set_ylabel("k_T [kN/m]")
+    ax = axes[0, 1]
+    pf = footprint["pressure_pa"]
+    ax.plot(pf / 1e3, footprint["length_m"] / np.sqrt(footprint["load_n"]) * 1e3, ".", alpha=0.6, label="2d/√N of each point")
+    ax.plot(grid / 1e3, tyre.contact_law(grid) * 1e3, "-", label="q = c·log10 P + d (eq. 6.3)")
+    ax.set_ylabel("q [10⁻³ m/N^0.5]")
+    ax = axes[1, 0]
+    pz = np.array([d.pressure for d in damping.decays])
+    ax.plot(pz / 1e3, [d.damping_ratio for d in damping.decays], "o", label="drop test (log decrement)")
+    ax.plot(grid / 1e3, tyre.damping_law(grid), "-", label="ζ = e·log10 P + f (eq. 6.4)")
+    ax.set_ylabel("ζ")
+    ax = axes[1, 1]
+    k = tyre.stiffness_law(p) * load_deflection["deflection_m"]
+    ax.plot(p / 1e3, (load_deflection["load_n"] - k) / np.max(np.abs(load_deflection["load_n"])), ".", label="load-deflection (N)")
+    q = tyre.contact_law(pf) * np.sqrt(footprint["load_n"])
+    ax.plot(pf / 1e3, (footprint["length_m"] - q) / np.max(footprint["length_m"]), "x", label="footprint (2d)")
+    ax.plot(pz / 1e3, np.array([d.damping_ratio for d in damping.decays]) - tyre.damping_law(pz), "s", label="drop tests (ζ)")
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    ax.set_ylabel("residual / largest value (ζ: absolute)")
+    for ax in axes.flat:
+        ax.set_xlabel("inflation pressure [kPa]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"tyre fit: {tyre.name}", fontsize=10)
+    fig.tight_layout()
+    save(fig, path)
+    plt.close(fig)

@@ -31,6 +31,7 @@ from .model.iri import IriSegment, IriStream
 from .model.stream import ProfileStream
 from .model.traction import Prediction
 from .model.tyre import Tyre
+from .model.tyre_file import load_tyre
 from .model.validity import Validity
 from .pipeline import (RoadInfo, analytic_road_info, enveloped_frame, measured_road_info, periodic_load, profile_frame,
                        response_frame, traction)
@@ -47,17 +48,20 @@ def _law(value: float) -> float | None:
 
 
 def tyre_from(values: dict[str, Any]) -> Tyre:
-    """The Tyre the parameters describe (0 overrides keep the laws)."""
-    return Tyre(
-        mass=values["tyre_mass"], outer_radius=values["tyre_radius"], section_height=values["tyre_section_height"],
-        recovery_constant=values["tyre_recovery_constant"], stiffness=_law(values["tyre_stiffness"]),
+    """The Tyre the parameters describe: ``tyre_file`` (or the thesis's tyre), the load
+    ``tyre_mass``, and the overrides that are not 0."""
+    base = load_tyre(values["tyre_file"]) if values.get("tyre_file") else Tyre()
+    return base.with_overrides(
+        mass=values["tyre_mass"], outer_radius=_law(values["tyre_radius"]), section_height=_law(values["tyre_section_height"]),
+        recovery_constant=_law(values["tyre_recovery_constant"]), stiffness=_law(values["tyre_stiffness"]),
         damping_ratio=_law(values["tyre_damping_ratio"]), contact_coefficient=_law(values["tyre_contact_coefficient"]),
     )
 
 
-def envelope_from(values: dict[str, Any]) -> Envelope:
-    """The Envelope the parameters describe."""
-    return Envelope(values["envelope"], a=_law(values["envelope_a"]), b=_law(values["envelope_b"]))
+def envelope_from(values: dict[str, Any], tyre: Tyre | None = None) -> Envelope:
+    """The Envelope the parameters describe, with ``tyre``'s table of exponential constants."""
+    table = (tyre or Tyre()).envelope_table
+    return Envelope(values["envelope"], a=_law(values["envelope_a"]), b=_law(values["envelope_b"]), table=table)
 
 
 def band_from(values: dict[str, Any]) -> FrequencyBand:
@@ -288,7 +292,7 @@ class TyreConfig:
                 tyre.at(float(pressure))
             except RoughtracError as exc:
                 raise RoughtracError(f"at the pressure in use now ({pressure / 1e3:.1f} kPa, from tyre_pressure): {exc}") from None
-        envelope = envelope_from(values) if "envelope" in values else Envelope()
+        envelope = envelope_from(values, tyre) if "envelope" in values else Envelope(table=tyre.envelope_table)
         if "advice_pressure_min" in values and not values["advice_pressure_min"] < values["advice_pressure_max"]:
             raise RoughtracError(f"advice_pressure_min ({values['advice_pressure_min']:g} Pa) must be below "
                                  f"advice_pressure_max ({values['advice_pressure_max']:g} Pa)")

@@ -104,6 +104,8 @@ def add_operating_point(p: argparse.ArgumentParser, with_road: bool = True) -> N
 def add_model_options(p: argparse.ArgumentParser) -> None:
     """The tyre, envelope and frequency band."""
     env = p.add_argument_group("tyre and envelope")
+    env.add_argument("--tyre", metavar="FILE", default=None,
+                     help="tyre file (YAML, config/tyres/README.md; default the thesis's 7:00 R16 XCL)")
     env.add_argument("--envelope", choices=("rect", "exp", "none"), default="rect", help="enveloping filter (default rect)")
     env.add_argument("--exp-a", type=number("--exp-a", 0.0, 1e3, "c/m", low_open=True), default=None,
                      help="exponential envelope a [c/m] (default Table 7.3)")
@@ -126,9 +128,10 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
 
 
 def add_params_options(p: argparse.ArgumentParser) -> None:
-    """--params-file and -p, as the nodes take their parameters."""
+    """--params-file, -p and --tyre, as the nodes take their parameters."""
     p.add_argument("--params-file", help="ROS 2 parameter YAML, as the nodes take it")
     p.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE", help="set a parameter (repeatable)")
+    p.add_argument("--tyre", metavar="FILE", default=None, help="tyre file (the tyre_file parameter; last word over -p)")
 
 
 def params_from(args: argparse.Namespace, warn: Callable[[str], None]) -> dict[str, Any]:
@@ -141,6 +144,8 @@ def params_from(args: argparse.Namespace, warn: Callable[[str], None]) -> dict[s
     for text in args.param:
         name, value = parse_assignment(text)
         values[name] = value
+    if getattr(args, "tyre", None):
+        values["tyre_file"] = args.tyre
     return values
 
 

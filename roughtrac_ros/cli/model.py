@@ -26,16 +26,18 @@ SIMULATION_SAMPLES = 5e6
 
 
 def tyre_of(args: argparse.Namespace) -> Tyre:
-    """The tyre the options describe (the thesis's 7:00 R16 XCL with overrides)."""
+    """The tyre the options describe (--tyre FILE or the thesis's 7:00 R16 XCL, with overrides)."""
+    from ..model.tyre_file import load_tyre
+
     overrides = {"mass": args.mass, "outer_radius": args.radius, "section_height": args.section_height,
                  "stiffness": args.stiffness, "damping_ratio": args.damping_ratio,
                  "contact_coefficient": args.contact_coefficient, "recovery_constant": args.recovery_constant}
-    return Tyre().with_overrides(**overrides)
+    return (load_tyre(args.tyre) if args.tyre else Tyre()).with_overrides(**overrides)
 
 
-def envelope_of(args: argparse.Namespace) -> Envelope:
-    """The enveloping filter the options describe."""
-    return Envelope(args.envelope, a=args.exp_a, b=args.exp_b)
+def envelope_of(args: argparse.Namespace, tyre: Tyre | None = None) -> Envelope:
+    """The enveloping filter the options describe, with ``tyre``'s exponential constants."""
+    return Envelope(args.envelope, a=args.exp_a, b=args.exp_b, table=(tyre or tyre_of(args)).envelope_table)
 
 
 def band_of(args: argparse.Namespace) -> FrequencyBand:
@@ -84,7 +86,8 @@ def cmd_predict(args: argparse.Namespace) -> int:
     """``roughtrac predict``."""
     from ..model.sweep import road_label
 
-    road, tyre, envelope, band = road_of(args), tyre_of(args), envelope_of(args), band_of(args)
+    road, tyre, band = road_of(args), tyre_of(args), band_of(args)
+    envelope = envelope_of(args, tyre)
     result = predict(road, operating_point_of(args), tyre, envelope, band)
     validity = road_verdict(road, result, tyre, envelope, band)
     payload = result.as_dict() | {"road": road_label(road), "envelope": args.envelope, "validity": validity.as_dict()}
@@ -100,7 +103,8 @@ def cmd_advise(args: argparse.Namespace) -> int:
     from ..model.advice import advise
     from ..model.sweep import road_label
 
-    road, tyre, envelope, band = road_of(args), tyre_of(args), envelope_of(args), band_of(args)
+    road, tyre, band = road_of(args), tyre_of(args), band_of(args)
+    envelope = envelope_of(args, tyre)
     op = operating_point_of(args)
     validity = road_verdict(road, predict(road, op, tyre, envelope, band), tyre, envelope, band)
     result = advise(road, op, tuple(args.pressure_range), tyre, envelope, band,
@@ -221,8 +225,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise RoughtracError(f"a {args.duration:g} s simulation at {args.speed:g} m/s is {samples:.3g} samples, over the "
                              f"{SIMULATION_SAMPLES:.0e} (about 1 GB) this command holds: at most {longest:.0f} s at this speed")
     sim = simulate(road, op, tyre, duration=args.duration, seed=args.seed, band=band)
-    pred = predict(road, op, tyre, envelope_of(args), band)
-    validity = road_verdict(road, pred, tyre, envelope_of(args), band)
+    envelope = envelope_of(args, tyre)
+    pred = predict(road, op, tyre, envelope, band)
+    validity = road_verdict(road, pred, tyre, envelope, band)
     payload = {
         "prediction": pred.as_dict(),
         "simulation": {"dbp_mean": sim.dbp_mean, "dbp_std": sim.dbp_std, "dbp_linear_std": sim.dbp_linear_std,

@@ -14,13 +14,18 @@ KINDS = ("rect", "exp", "none")
 TABLE_7_3 = ((34.5e3, 2.7, 1.8), (310.3e3, 6.8, 1.6))
 
 
+EnvelopeTable = tuple[tuple[float, float, float], ...]  # rows (P [Pa], a [c/m], b [1]), P increasing
+
+
 @dataclass(frozen=True)
 class Envelope:
-    """Which enveloping function to apply; exponential constants default to Table 7.3."""
+    """Which enveloping function to apply; exponential constants from ``a``, ``b`` or else the
+    tyre's table of them against pressure (Table 7.3 for the thesis's tyre; None: the tyre has none)."""
 
     kind: str = "rect"
     a: float | None = None  # c/m
     b: float | None = None
+    table: EnvelopeTable | None = TABLE_7_3
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -29,13 +34,16 @@ class Envelope:
             check("envelope constant a", self.a)
         if self.b is not None:
             check("envelope constant b", self.b)
+        if self.kind == "exp" and (self.a is None or self.b is None) and not self.table:
+            raise RoughtracError("the exponential envelope needs its constants: this tyre has no envelope table, "
+                                 "so give envelope_a and envelope_b (--exp-a, --exp-b)")
 
     def gain(self, omega: Numeric, half_contact: Numeric, pressure: Numeric) -> np.ndarray:
         """|H_E(Ω)| at spatial frequency [c/m] for half contact length d [m] and pressure [Pa]."""
         if self.kind == "rect":
             return np.abs(rectangular_gain(omega, half_contact))
         if self.kind == "exp":
-            a, b = table_7_3_constants(pressure)
+            a, b = table_constants(self.table or TABLE_7_3, pressure)
             return exponential_gain(omega, a if self.a is None else self.a, b if self.b is None else self.b)
         return np.ones(np.broadcast(omega, half_contact).shape)
 
@@ -50,15 +58,17 @@ def exponential_gain(omega: Numeric, a: Numeric, b: Numeric) -> np.ndarray:
     return 1.0 / (1.0 + (np.asarray(omega) / a) ** b)
 
 
-def table_7_3_constants(pressure: Numeric) -> tuple[np.ndarray, np.ndarray]:
-    """Exponential constants (a [c/m], b) at pressure [Pa]: Table 7.3, linear in log P between its rows.
+def table_constants(table: EnvelopeTable, pressure: Numeric) -> tuple[np.ndarray, np.ndarray]:
+    """Exponential constants (a [c/m], b) at pressure [Pa] from rows (P, a, b), linear in log P
+    between rows and held outside them, rather than extrapolated from a few measured pressures."""
+    p, a, b = (np.asarray(column, dtype=float) for column in zip(*table))
+    x = np.log10(np.asarray(pressure, dtype=float))
+    return np.interp(x, np.log10(p), a), np.interp(x, np.log10(p), b)
 
-    The thesis measured only two pressures; between them we interpolate in log10 P and
-    outside we hold the nearest row, rather than extrapolate a two-point law.
-    """
-    (p1, a1, b1), (p2, a2, b2) = TABLE_7_3
-    t = np.clip((np.log10(pressure) - np.log10(p1)) / (np.log10(p2) - np.log10(p1)), 0.0, 1.0)
-    return a1 + t * (a2 - a1), b1 + t * (b2 - b1)
+
+def table_7_3_constants(pressure: Numeric) -> tuple[np.ndarray, np.ndarray]:
+    """Table 7.3's constants at pressure [Pa] (the thesis measured two pressures)."""
+    return table_constants(TABLE_7_3, pressure)
 
 
 def measured_gain(original: np.ndarray, filtered: np.ndarray, dx: float, segment: int | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -2,8 +2,9 @@
 
 The default :class:`Tyre` is the thesis's Michelin 7:00 R16 XCL radial (buffed), whose
 stiffness, contact-length coefficient and damping ratio follow the empirical laws of
-eqs. 6.2-6.4 in the inflation pressure. Every property can be overridden to describe
-another tyre.
+eqs. 6.2-6.4 in the inflation pressure. Another tyre gives its own laws (tyre_laws.py; from a
+tyre file, tyre_file.py, or fitted to its tests, tyre_fit.py); a single value overrides a law at
+every pressure.
 """
 
 from __future__ import annotations
@@ -14,25 +15,38 @@ from typing import Any
 
 import numpy as np
 
+from .envelope import TABLE_7_3, EnvelopeTable
 from .errors import RoughtracError
 from .limits import check
+from .tyre_laws import Law, LinearLaw, LogLaw
 
 GRAVITY = 9.81  # m/s², the thesis's program value (G.3 line 390)
 
 
+THESIS_STIFFNESS = LinearLaw(30000.0, 0.773)  # eq. 6.2, N/m with P in Pa
+THESIS_CONTACT = LogLaw(-4.61e-3, 26.82e-3)  # eq. 6.3, m/N^0.5
+THESIS_DAMPING = LogLaw(-0.1363, 0.7884)  # eq. 6.4
+
+
 @dataclass(frozen=True)
 class Tyre:
-    """A tyre and the load it carries; ``None`` overrides follow the 7:00 R16 XCL laws."""
+    """A tyre and the load it carries: its laws in the pressure, and ``None`` overrides (a value
+    given instead holds at every pressure). The defaults are the thesis's 7:00 R16 XCL."""
 
     mass: float = 200.0  # kg on the axle (N = m g), ch. 5
     outer_radius: float = 0.374  # m, undeflected r_o (0.748 m diameter)
     section_height: float = 0.17  # m, H
     width: float = 0.114  # m
     recovery_constant: float = 7.0  # A in xi = 1 - exp(-A D / H): 7 radial, 15 bias
-    stiffness: float | None = None  # N/m; default eq. 6.2
-    damping_ratio: float | None = None  # 1; default eq. 6.4
-    contact_coefficient: float | None = None  # q in m/N^0.5; default eq. 6.3
+    stiffness: float | None = None  # N/m; default: stiffness_law
+    damping_ratio: float | None = None  # 1; default: damping_law
+    contact_coefficient: float | None = None  # q in m/N^0.5; default: contact_law
     pressure_range: tuple[float, float] = (34.5e3, 310.3e3)  # Pa, where the laws were measured (§6.3)
+    name: str = "Michelin 7:00 R16 XCL (thesis)"
+    stiffness_law: Law = THESIS_STIFFNESS
+    contact_law: Law = THESIS_CONTACT
+    damping_law: Law = THESIS_DAMPING
+    envelope_table: EnvelopeTable | None = TABLE_7_3  # exponential envelope a, b against P (Table 7.3)
 
     def __post_init__(self) -> None:
         for name in ("mass", "outer_radius", "section_height", "width", "recovery_constant"):
@@ -76,33 +90,18 @@ class TyreState:
     half_contact: np.ndarray  # d, m
 
 
-def stiffness_law(pressure: np.ndarray) -> np.ndarray:
-    """Vertical stiffness of the 7:00 R16 XCL [N/m] at pressure [Pa]."""
-    return 30000.0 + 0.773 * pressure  # eq. 6.2
-
-
-def contact_coefficient_law(pressure: np.ndarray) -> np.ndarray:
-    """Contact-length coefficient q [m/N^0.5] at pressure [Pa]."""
-    return (-4.61 * np.log10(pressure) + 26.82) * 1e-3  # eq. 6.3
-
-
-def damping_ratio_law(pressure: np.ndarray) -> np.ndarray:
-    """Damping ratio of the 7:00 R16 XCL [1] at pressure [Pa]."""
-    return -0.1363 * np.log10(pressure) + 0.7884  # eq. 6.4
-
-
 def tyre_state(tyre: Tyre, pressure: float | np.ndarray) -> TyreState:
     """Evaluate ``tyre`` at inflation pressure [Pa]; raises if a law leaves its valid range."""
     p = check("inflation pressure", pressure)
-    k = stiffness_law(p) if tyre.stiffness is None else np.full_like(p, tyre.stiffness)
-    q = contact_coefficient_law(p) if tyre.contact_coefficient is None else np.full_like(p, tyre.contact_coefficient)
-    zeta = damping_ratio_law(p) if tyre.damping_ratio is None else np.full_like(p, tyre.damping_ratio)
-    # The log laws cross zero near 600 kPa; beyond that the fitted tyre does not exist.
-    for name, value in (("contact-length coefficient q (eq. 6.3)", q), ("damping ratio (eq. 6.4)", zeta)):
-        if np.any(value <= 0.0):
+    k = np.asarray(tyre.stiffness_law(p), dtype=float) if tyre.stiffness is None else np.full_like(p, tyre.stiffness)
+    q = np.asarray(tyre.contact_law(p), dtype=float) if tyre.contact_coefficient is None else np.full_like(p, tyre.contact_coefficient)
+    zeta = np.asarray(tyre.damping_law(p), dtype=float) if tyre.damping_ratio is None else np.full_like(p, tyre.damping_ratio)
+    # The thesis's log laws cross zero near 600 kPa; beyond that the fitted tyre does not exist.
+    for name, value in (("stiffness k_T", k), ("contact-length coefficient q", q), ("damping ratio", zeta)):
+        if np.any(value <= 0.0) or not np.all(np.isfinite(value)):
             raise RoughtracError(
-                f"inflation pressure {_max(p):g} Pa is outside the tyre's law for the {name}; "
-                "give the property explicitly for such a tyre"
+                f"inflation pressure {_max(p):g} Pa is outside the law of {tyre.name} for the {name} "
+                "(it is not positive there); give the property explicitly for such a tyre"
             )
     load = tyre.load
     omega_n = np.sqrt(k / tyre.mass)

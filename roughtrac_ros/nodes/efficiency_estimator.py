@@ -9,6 +9,11 @@ from the rolling radius, eq. 4.5) when fresh, else the ``slip`` and ``torque`` p
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # run with python -m: take SIGINT/SIGTERM before the heavy imports (shutdown.py)
+    from roughtrac_ros.nodes.shutdown import install_stop_handlers
+
+    install_stop_handlers()
+
 import math
 import sys
 from typing import Any

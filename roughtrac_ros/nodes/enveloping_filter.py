@@ -7,6 +7,11 @@ roughtrac_ros.stages.EnvelopeStage.
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # run with python -m: take SIGINT/SIGTERM before the heavy imports (shutdown.py)
+    from roughtrac_ros.nodes.shutdown import install_stop_handlers
+
+    install_stop_handlers()
+
 import sys
 from typing import Any
 

@@ -8,6 +8,11 @@ The logic is roughtrac_ros.stages.ProfileStage; this is its rclpy adapter.
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # run with python -m: take SIGINT/SIGTERM before the heavy imports (shutdown.py)
+    from roughtrac_ros.nodes.shutdown import install_stop_handlers
+
+    install_stop_handlers()
+
 import math
 import sys
 from typing import Any

@@ -5,12 +5,16 @@ destroys its nodes while that shutdown is still running, which crashed (SIGSEGV 
 destroy_service, destroy_subscription) or hung in destroy_node about once in a hundred stops
 (stress rounds in the closing note). We install ours instead: a signal only sets a flag, the
 spin loop sees it within one wait, and the nodes are destroyed before the context is shut down,
-in one thread. No ROS import at module level: the console scripts install the handlers before
-they import rclpy, so a signal during start-up is a clean stop too.
+in one thread. No ROS import at module level: the console scripts (and the node modules run with
+``python -m``) install the handlers before they import anything heavy, so a signal during
+start-up is a clean stop too. Python's own SIGINT handler is no such thing there: its
+KeyboardInterrupt, raised inside one of importlib's weakref callbacks, is "ignored" and the
+process runs on (seen once in 60 early signals, sent 0-1.2 s after the start).
 """
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
@@ -21,6 +25,7 @@ from typing import Any
 STOP = threading.Event()
 WAIT = 0.1  # s: the longest a stop request waits for the executor to look at it
 TEARDOWN = 10.0  # s a teardown may take before the process leaves without it
+HUNG = 5.0  # s more before a teardown that holds the GIL is ended from faulthandler's thread
 
 
 def _request_stop(signum: int, frame: Any) -> None:
@@ -55,19 +60,34 @@ def spin_until_stopped(executor: Any, duration: float | None = None) -> None:
             raise
 
 
-def teardown_watchdog(seconds: float = TEARDOWN) -> threading.Timer:
+class Watchdog:
+    """Two clocks on a teardown (``teardown_watchdog``); ``cancel`` stops both."""
+
+    def __init__(self, seconds: float) -> None:
+        def leave() -> None:
+            print(f"roughtrac: warning: the middleware's teardown did not finish within {seconds:g} s: exiting without it",
+                  file=sys.stderr, flush=True)
+            os._exit(0)
+
+        self.timer = threading.Timer(seconds, leave)
+        self.timer.daemon = True
+        self.timer.start()
+        # A hang inside a C call that holds the GIL (rcl's node destruction once did) stops the
+        # timer's thread too: faulthandler's own thread needs no GIL, prints where the process
+        # hangs and leaves with status 1.
+        faulthandler.dump_traceback_later(seconds + HUNG, exit=True)
+
+    def cancel(self) -> None:
+        """The teardown returned."""
+        self.timer.cancel()
+        faulthandler.cancel_dump_traceback_later()
+
+
+def teardown_watchdog(seconds: float = TEARDOWN) -> Watchdog:
     """Start a clock on the teardown: if destroying the nodes and the context hangs (in stress runs
-    of start and stop, once in about 1 400 processes: inside rcl's node destruction, the
-    middleware's threads and ours waiting on each other), leave with status 0 all the same.
-    Everything the process produced is out by then; the operating system frees the rest. Cancel it
-    when the teardown returns."""
-
-    def leave() -> None:
-        print(f"roughtrac: warning: the middleware's teardown did not finish within {seconds:g} s: exiting without it",
-              file=sys.stderr, flush=True)
-        os._exit(0)
-
-    timer = threading.Timer(seconds, leave)
-    timer.daemon = True
-    timer.start()
-    return timer
+    of start and stop, about once in 450 processes: inside rcl's node destruction, the
+    middleware's threads and ours waiting on each other), leave with status 0 all the same once
+    ``seconds`` have passed, or, if the hang holds Python's lock, with status 1 and the stack
+    ``HUNG`` s later. Everything the process produced is out by then; the operating system frees
+    the rest. Cancel it when the teardown returns."""
+    return Watchdog(seconds)
