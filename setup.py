@@ -5,7 +5,7 @@ from glob import glob
 from setuptools import find_packages, setup
 
 PACKAGE = "roughtrac_ros"
-NODES = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator")
+NODES = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator", "vehicle_efficiency")
 ROS = ["ros-jazzy-rclpy", "ros-jazzy-common-interfaces", "ros-jazzy-rmw-fastrtps-cpp"]
 
 setup(
@@ -16,6 +16,8 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config/tyres", glob("config/tyres/*.yaml") + glob("config/tyres/*.md")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.py")),
         (f"share/{PACKAGE}/msg_defs", glob("msg_defs/*.yaml") + glob("msg_defs/*.md")),
     ],
     python_requires=">=3.10",

@@ -7,15 +7,17 @@
 import sys
 from pathlib import Path
 
-from roughtrac_ros.bag.samples import RUNS, write_run
+from roughtrac_ros.bag.samples import RUNS, VEHICLE_RUN, write_run, write_vehicle_run
 
 HERE = Path(__file__).resolve().parent
 
 if __name__ == "__main__":
     wanted = set(sys.argv[1:])
-    unknown = wanted - {r.name for r in RUNS}
+    unknown = wanted - {r.name for r in RUNS} - {VEHICLE_RUN.name}
     if unknown:
         sys.exit(f"make_samples: unknown runs {sorted(unknown)}")
     for run in RUNS:
         if not wanted or run.name in wanted:
             print(write_run(run, HERE))
+    if not wanted or VEHICLE_RUN.name in wanted:
+        print(write_vehicle_run(VEHICLE_RUN, HERE))

@@ -6,7 +6,9 @@
 # layout.dim[0]: label "<axis name> [<unit>]" (or "fields" for a state vector), size rows, stride rows*cols
 # layout.dim[1]: label "<col name> [<unit>], …" naming every column, size cols, stride cols
 # (a state vector has one dim: label "<field> [<unit>], …", size = number of fields)
-format_version: 3  # 2: enveloped_psd and response_psd carry psd_y1 along; 3: the validity verdict in the header, nullable fields
+# A table with row_labels names its rows: dim[0]'s label is "<axis name> [<unit>]: <name>, <name>, …",
+# its axis numbers the rows 0..n-1, and its values are any finite numbers (NaN where nullable).
+format_version: 4  # 2: enveloped_psd and response_psd carry psd_y1 along; 3: the validity verdict in the header, nullable fields; 4: vehicle layouts, named rows
 
 # A table frame holds at most this many rows (band_bins ≤ 20000, plus spectral lines); a larger
 # frame is rejected before it is decoded, so a hostile or broken publisher cannot stall a node.
@@ -114,3 +116,32 @@ layouts:
       - {name: start, unit: m}
       - {name: end, unit: m}
     doc: "International Roughness Index (ASTM E1926) of a completed segment of the ranger profile: start and end along the profile since it (re)started; stamped with the reading that completed it"
+  vehicle_state:
+    id: 9
+    topic: vehicle/state
+    fields:
+      - {name: eta_n, unit: "1"}
+      - {name: eta, unit: "1"}
+      - {name: power_out, unit: W}
+      - {name: power_in, unit: W}
+      - {name: driven_wheels, unit: "1"}
+    doc: "the vehicle over its driven wheels at a tick of vehicle_rate (stamped with the tick; sequence = tick number): each wheel's latest state, eta_n = sum((E[DBP] - sigma_DBP)*V) / sum(T*omega), eta = sum(E[DBP]*V) / sum(T*omega) (eqs. 4.35, 4.36 summed); power_out the numerator of eta_n, power_in the denominator; header validity the worst wheel's, speed their mean"
+  vehicle_wheels:
+    id: 10
+    topic: vehicle/wheels
+    axis: {name: wheel, unit: "1"}
+    row_labels: true
+    columns:
+      - {name: eta_n, unit: "1"}
+      - {name: eta, unit: "1"}
+      - {name: dbp_mean, unit: N}
+      - {name: dbp_std, unit: N}
+      - {name: speed, unit: m/s}
+      - {name: torque, unit: N m}
+      - {name: omega, unit: rad/s}
+      - {name: slip, unit: "1"}
+      - {name: inflation_pressure, unit: Pa}
+      - {name: validity, unit: "1", nullable: true}
+      - {name: stamp, unit: s}
+      - {name: sequence, unit: "1"}
+    doc: "the driven wheels' latest traction/state at that tick, one named row per wheel (the names are the wheels' namespaces); stamp and sequence: each wheel's own state's (a rear wheel meets each window's road later)"

@@ -9,6 +9,7 @@ from __future__ import annotations
 import array
 import functools
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,7 @@ from .model.errors import RoughtracError
 
 PACKAGE = "roughtrac_ros"
 NAN = float("nan")
+NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,63}")  # a row name: a ROS name token
 
 
 class FrameError(RoughtracError):
@@ -49,6 +51,7 @@ class Layout:
     axis: Column | None
     columns: tuple[Column, ...]  # PSD columns (tables) or fields (state vectors)
     doc: str = ""
+    row_labels: bool = False  # a table whose rows are named (dim[0]'s label lists the names)
 
     @property
     def is_table(self) -> bool:
@@ -96,7 +99,8 @@ def definitions() -> Definitions:
     for name, spec in raw["layouts"].items():
         axis = Column(**spec["axis"]) if "axis" in spec else None
         cols = tuple(Column(**c) for c in spec.get("columns", spec.get("fields", [])))
-        layouts[name] = Layout(name=name, id=int(spec["id"]), topic=spec["topic"], axis=axis, columns=cols, doc=spec.get("doc", ""))
+        layouts[name] = Layout(name=name, id=int(spec["id"]), topic=spec["topic"], axis=axis, columns=cols, doc=spec.get("doc", ""),
+                               row_labels=bool(spec.get("row_labels", False)))
     return Definitions(format_version=int(raw["format_version"]), header=header, nullable=nullable, layouts=layouts,
                        max_rows=int(raw["max_rows"]))
 
@@ -117,6 +121,7 @@ class Frame:
     header: dict[str, float]
     axis: np.ndarray | None = None  # table axis
     values: dict[str, np.ndarray | float] = field(default_factory=dict)  # column arrays or state fields
+    labels: tuple[str, ...] = ()  # the rows' names, for a layout with row_labels
 
     def with_header(self, **updates: float) -> dict[str, float]:
         """This frame's header with some fields replaced (for the next stage)."""
@@ -163,14 +168,16 @@ def new_header(**fields: float) -> dict[str, float]:
     return base | {k: float(v) for k, v in fields.items()}
 
 
-def table_frame(name: str, header: dict[str, float], axis: np.ndarray, **columns: np.ndarray) -> Frame:
-    """Build (and validate) a table frame of layout ``name``."""
+def table_frame(name: str, header: dict[str, float], axis: np.ndarray, labels: tuple[str, ...] = (),
+                **columns: np.ndarray) -> Frame:
+    """Build (and validate) a table frame of layout ``name`` (``labels``: its rows' names, for a
+    layout with row_labels)."""
     lay = layout(name)
     wanted = [c.name for c in lay.columns]
     if sorted(columns) != sorted(wanted):
         raise FrameError(f"{name}: columns {sorted(columns)} given, the layout has {wanted}")
     frame = Frame(layout=name, header=_stamped(header, lay), axis=np.asarray(axis, dtype=float),
-                  values={c: np.asarray(columns[c], dtype=float) for c in wanted})
+                  values={c: np.asarray(columns[c], dtype=float) for c in wanted}, labels=tuple(labels))
     _check(frame, lay)
     return frame
 
@@ -205,7 +212,7 @@ def to_arrays(frame: Frame) -> tuple[list[tuple[str, int, int]], int, np.ndarray
         table[:, 0] = frame.rows
         for i, c in enumerate(lay.columns, 1):
             table[:, i] = frame.values[c.name]
-        dims = [(lay.dim_labels[0], rows, rows * width), (lay.dim_labels[1], width, width)]
+        dims = [(_row_label(lay, frame.labels), rows, rows * width), (lay.dim_labels[1], width, width)]
     else:
         data = np.empty(h + len(lay.columns))
         data[h:] = [frame.values[c.name] for c in lay.columns]
@@ -267,6 +274,10 @@ def decode(msg: Any, name: str) -> Frame:
         if len(dims) != 2:
             raise FrameError(f"{name}: expected 2 dims, got {len(dims)}")
         (l0, rows, s0), (l1, cols, s1) = dims
+        labels: tuple[str, ...] = ()
+        if lay.row_labels and l0.startswith(expect_labels[0] + ": "):
+            labels = tuple(l0[len(expect_labels[0]) + 2:].split(", "))
+            l0 = expect_labels[0]
         if (l0, l1) != expect_labels:
             raise FrameError(f"{name}: dim labels {l0!r}, {l1!r} are not {expect_labels[0]!r}, {expect_labels[1]!r}")
         if cols != width or s1 != width or s0 != rows * width:
@@ -275,7 +286,7 @@ def decode(msg: Any, name: str) -> Frame:
             raise FrameError(f"{name}: dims say {rows}×{width} = {rows * width} values, data has {body.size}")
         columns = body.reshape(rows, width).T.copy()  # one copy: each column contiguous, the message not aliased
         frame = Frame(layout=name, header=header, axis=columns[0],
-                      values={c.name: columns[i] for i, c in enumerate(lay.columns, 1)})
+                      values={c.name: columns[i] for i, c in enumerate(lay.columns, 1)}, labels=labels)
     else:
         expect = lay.dim_labels[0]
         if len(dims) != 1 or dims[0][0] != expect or dims[0][1] != len(lay.columns) or dims[0][2] != len(lay.columns):
@@ -285,6 +296,32 @@ def decode(msg: Any, name: str) -> Frame:
         frame = Frame(layout=name, header=header, values={c.name: float(v) for c, v in zip(lay.columns, body)})
     _check(frame, lay)
     return frame
+
+
+def _check_named_rows(frame: Frame, lay: Layout) -> None:
+    """A table of named rows (one per wheel, say): rows 0..n-1, a name each, finite values (NaN
+    where the column is nullable)."""
+    axis = frame.rows
+    if axis.ndim != 1 or axis.size < 1 or axis.size > frame_rows_limit():
+        raise FrameError(f"{lay.name}: {axis.size} rows (1 to {frame_rows_limit()})")
+    if not np.array_equal(axis, np.arange(axis.size)):
+        raise FrameError(f"{lay.name}: the {lay.axis.name if lay.axis else 'row'} axis must number the rows 0..{axis.size - 1}")
+    if len(frame.labels) != axis.size or any(not NAME.fullmatch(label) for label in frame.labels):
+        raise FrameError(f"{lay.name}: {len(frame.labels)} row names for {axis.size} rows; each a ROS name (letters, digits, _)")
+    for c in lay.columns:
+        col = frame.column(c.name)
+        if col.shape != axis.shape or not np.all(np.isfinite(col) | (c.nullable & np.isnan(col))):
+            raise FrameError(f"{lay.name}: column {c.name} must hold one finite value per row" + (" or NaN" if c.nullable else ""))
+
+
+def frame_rows_limit() -> int:
+    """The most rows a frame may hold."""
+    return definitions().max_rows
+
+
+def _row_label(lay: Layout, labels: tuple[str, ...]) -> str:
+    """dim[0]'s label: the axis, and for a layout with row_labels ": " and the rows' names."""
+    return f"{lay.dim_labels[0]}: {', '.join(labels)}" if lay.row_labels else lay.dim_labels[0]
 
 
 def _check(frame: Frame, lay: Layout) -> None:
@@ -301,6 +338,9 @@ def _check(frame: Frame, lay: Layout) -> None:
                 raise FrameError(f"{lay.name}: field {c.name} is {value!r}, must be finite" + (" or NaN" if c.nullable else ""))
         return
     axis = frame.rows
+    if lay.row_labels:
+        _check_named_rows(frame, lay)
+        return
     if axis.ndim != 1 or axis.size < 2:
         raise FrameError(f"{lay.name}: needs at least 2 rows, got {axis.size}")
     if axis.size > defs.max_rows:

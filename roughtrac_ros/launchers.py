@@ -6,7 +6,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-NODES = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator")
+NODES = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator", "vehicle_efficiency")
 
 
 def _launch(node: str) -> int:
@@ -42,3 +42,8 @@ def tyre_response() -> int:
 def efficiency_estimator() -> int:
     """``efficiency_estimator``."""
     return _launch("efficiency_estimator")
+
+
+def vehicle_efficiency() -> int:
+    """``vehicle_efficiency``."""
+    return _launch("vehicle_efficiency")

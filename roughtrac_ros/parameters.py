@@ -41,6 +41,10 @@ class Spec:
                 out = value.lower() == "true"
             else:
                 raise RoughtracError(f"parameter {name} must be true or false, got {value!r}")
+        elif kind is tuple:
+            if isinstance(value, str) or not all(isinstance(v, str) for v in value or ()):
+                raise RoughtracError(f"parameter {name} must be a list of strings, got {value!r}")
+            out = tuple(value or ())
         elif kind is float or kind is int:
             if isinstance(value, bool):
                 raise RoughtracError(f"parameter {name} must be a number, got {value!r}")
@@ -122,7 +126,17 @@ PROFILE = {
     "fit_high": Spec(0.0, "high edge of the Go, n fit band [c/m]; 0 = automatic", 0.0, 1000.0),
 }
 
-ALL = TYRE | ENVELOPE | BAND | COMMON | OPERATING | PROFILE
+TRACK = {
+    "track_offset": Spec(0.0, "distance of this wheel behind its track's ranger [m]: it meets the profile track_offset/V later "
+                              "(a vehicle's rear wheels)", 0.0, 100.0),
+}
+VEHICLE = {
+    "wheels": Spec((), "the driven wheels (their namespaces) whose traction/state the vehicle node combines (read at start)"),
+    "vehicle_rate": Spec(1.0, "vehicle states per second: each combines every wheel's latest state [Hz]", 0.01, 100.0),
+    "vehicle_max_age": Spec(5.0, "a wheel's latest state older than this at a tick leaves the tick without a vehicle state [s]",
+                            0.1, 3600.0),
+}
+ALL = TYRE | ENVELOPE | BAND | COMMON | OPERATING | PROFILE | TRACK | VEHICLE
 
 
 def defaults() -> dict[str, Any]:

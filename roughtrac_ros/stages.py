@@ -299,12 +299,78 @@ class TyreConfig:
         return cls(values=dict(values), tyre=tyre, envelope=envelope)
 
 
+class Ticker:
+    """Ticks at the multiples of a period, so that a node's timer and an offline replay, both on
+    the bag's clock, tick at the same times."""
+
+    def __init__(self) -> None:
+        self.last: float | None = None
+
+    def due(self, now: float, period: float) -> list[float]:
+        """The ticks [s] due by ``now`` that have not run yet (the first: the latest multiple)."""
+        latest = math.floor(now / period + 1e-9) * period
+        if self.last is not None and latest < self.last:
+            self.last = None  # the clock went back (a replay loop)
+        if self.last is None:
+            self.last = latest
+            return [latest]
+        ticks: list[float] = []
+        t = self.last + period
+        while t <= latest + 1e-9 and len(ticks) < 1000:
+            ticks.append(t)
+            t += period
+        if ticks:
+            self.last = ticks[-1]
+        return ticks
+
+
+class TrackDelay:
+    """A wheel ``offset`` metres behind its track's ranger meets each profile window offset/V
+    later: the frame is held that long and stamped with the time the wheel reaches its road, so
+    the wheel's own pressure, speed and torque at that time are the ones its chain uses."""
+
+    MAX_HELD = 1000  # frames: a clock that stopped must not hold memory without bound
+
+    def __init__(self, offset: float) -> None:
+        self.offset = float(offset)
+        self.held: collections.deque[tuple[int, Frame]] = collections.deque()
+        self.dropped = 0
+        self._now = -math.inf
+
+    def hold(self, frame: Frame) -> list[Frame]:
+        """The frames ready now: ``frame`` itself for a wheel at the ranger, else none."""
+        if self.offset <= 0.0:
+            return [frame]
+        h = frame.header
+        due = int(h["stamp_sec"]) * 1_000_000_000 + int(h["stamp_nanosec"]) + round(self.offset / h["speed"] * 1e9)
+        restamped = Frame(layout=frame.layout, header=h | {"stamp_sec": float(due // 1_000_000_000),
+                                                           "stamp_nanosec": float(due % 1_000_000_000)},
+                          axis=frame.axis, values=frame.values)
+        self.held.append((due, restamped))
+        if len(self.held) > self.MAX_HELD:
+            self.held.popleft()
+            self.dropped += 1
+        return []
+
+    def release(self, now: float) -> list[Frame]:
+        """The held frames whose wheel has reached their road by ``now`` [s], in order."""
+        if now < self._now - 1.0:
+            self.held.clear()  # the clock jumped back (a looped replay): those roads are not ahead any more
+        self._now = now
+        out = []
+        limit = round(now * 1e9)
+        while self.held and self.held[0][0] <= limit:
+            out.append(self.held.popleft()[1])
+        return out
+
+
 class EnvelopeStage:
     """enveloping_filter's logic: profile PSD → enveloped PSD at the tyre pressure."""
 
     def __init__(self, config: TyreConfig, warn: Warn = lambda _: None) -> None:
         self.config = config
         self.pressure = Freshness("tyre_pressure", "inflation_pressure", warn)
+        self.delay = TrackDelay(config.values.get("track_offset", 0.0))  # read at start: the node's timer depends on it
 
     def apply(self, config: TyreConfig) -> None:
         """Adopt new parameters."""
@@ -383,7 +449,7 @@ class EfficiencyStage:
         self.wheel = Freshness("joint_states", "slip", warn)
         self.slip_refused = 0
         self.measured_sequence = 0
-        self.last_tick: float | None = None
+        self.ticker = Ticker()
         self.last: dict[str, Any] | None = None
         self.drawbar, self.speeds, self.wheels = Samples(), Samples(), Samples()
         self.measured: MeasuredTraction | None = None
@@ -518,21 +584,7 @@ class EfficiencyStage:
     def ticks_until(self, now: float) -> list[float]:
         """The measured_rate ticks [s] due by ``now`` that have not run yet (all multiples of the
         period, so that a live timer and an offline replay tick at the same times)."""
-        period = 1.0 / self.config.values["measured_rate"]
-        latest = math.floor(now / period + 1e-9) * period
-        if self.last_tick is not None and latest < self.last_tick:
-            self.last_tick = None  # the clock went back (a replay loop)
-        if self.last_tick is None:
-            self.last_tick = latest
-            return [latest]
-        due: list[float] = []
-        t = self.last_tick + period
-        while t <= latest + 1e-9 and len(due) < 1000:
-            due.append(t)
-            t += period
-        if due:
-            self.last_tick = due[-1]
-        return due
+        return self.ticker.due(now, 1.0 / self.config.values["measured_rate"])
 
     def measured_frames(self, tick: float) -> list[tuple[str, Frame]]:
         """Measured state and DBP PSD over the ``measured_window`` before ``tick`` − MEASURED_LAG

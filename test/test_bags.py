@@ -17,7 +17,7 @@ from roughtrac_ros import frames  # noqa: E402
 from roughtrac_ros.bag import cdr  # noqa: E402
 from roughtrac_ros.bag.io import INPUT_TYPES, BagReader, BagWriter, build, typestore  # noqa: E402
 from roughtrac_ros.bag.mcap import McapFile  # noqa: E402
-from roughtrac_ros.bag.replay import Chain, replay_offline  # noqa: E402
+from roughtrac_ros.bag.replay import WheelChain, replay_offline  # noqa: E402
 from roughtrac_ros.bag.samples import RUNS, SURFACES, write_run  # noqa: E402
 from roughtrac_ros.cli import main  # noqa: E402
 from roughtrac_ros.model import OperatingPoint, predict  # noqa: E402
@@ -127,7 +127,7 @@ def test_a_crash_leaves_no_half_bag(tmp_path, monkeypatch):
     def boom(self, *a, **k):
         raise RuntimeError("simulated crash")
 
-    monkeypatch.setattr(Chain, "_downstream", boom)
+    monkeypatch.setattr(WheelChain, "_downstream", boom)
     with pytest.raises(RuntimeError):
         replay_offline(BAGS / "flat_310kPa_3mps", tmp_path / "out", defaults())
     assert list(tmp_path.iterdir()) == []

@@ -24,6 +24,7 @@ from ..model.errors import RoughtracError
 from ..model.validity import LEVELS, Validity
 from ..pipeline import iso_letter
 from ..stages import EfficiencyStage, EnvelopeStage, ProfileConfig, ProfileStage, ResponseStage, TyreConfig
+from ..vehicle import VehicleSpec, VehicleStage, track_values, wheel_values
 from .cdr import flat
 from .io import INPUT_TYPES, BagError, BagReader, BagWriter, build
 
@@ -38,7 +39,16 @@ OUTPUT_TOPICS = {
     "traction/advice": "std_msgs/msg/Float64MultiArray",
     "traction/measured_eta_n": "std_msgs/msg/Float64",
     "roughness/iri": "std_msgs/msg/Float64MultiArray",
+    "vehicle/state": "std_msgs/msg/Float64MultiArray",
+    "vehicle/wheels": "std_msgs/msg/Float64MultiArray",
+    "vehicle/eta_n": "std_msgs/msg/Float64",
 }
+SCALARS = {"traction/state": "traction/eta_n", "traction/measured_state": "traction/measured_eta_n", "vehicle/state": "vehicle/eta_n"}
+
+
+def _base(topic: str) -> str:
+    """A frame topic without a wheel's or track's namespace (the two last levels)."""
+    return "/".join(topic.split("/")[-2:])
 
 
 @dataclass
@@ -104,67 +114,170 @@ class ReplayResult:
         return out
 
 
-class Chain:
-    """The four stages wired as the graph wires them, clocked by message time."""
+class WheelChain:
+    """One wheel's stages (enveloping filter, tyre response, efficiency estimator), as its nodes
+    run them; ``prefix`` is its namespace in a vehicle ("" for the single-wheel graph)."""
 
-    def __init__(self, values: dict[str, Any]) -> None:
-        values = dict(values) | {"source": "range"}
+    def __init__(self, values: dict[str, Any], prefix: str = "") -> None:
         tyre = TyreConfig.build(values)
-        self.profile = ProfileStage(ProfileConfig.build(values))
         self.envelope = EnvelopeStage(tyre)
         self.response = ResponseStage(tyre)
         self.efficiency = EfficiencyStage(tyre)
+        self.prefix = prefix
         self.rejected: Counter = Counter()
 
-    TOPICS = ("range", "odom", "tyre_pressure", "joint_states", "drawbar")  # what the graph subscribes to
-
-    def feed(self, topic: str, msg: Any, now: float) -> list[tuple[str, Frame]]:
-        """One input message (a cdr.Reading or a full message) at time ``now`` [s]; the frames it
-        produced: the measured ticks due before it (as the node's timer would have run them), then
-        the chain's frames if it completed a profile window."""
-        out = [(frames.layout(name).topic, frame) for tick in self.efficiency.ticks_until(now)
+    def due(self, now: float) -> list[tuple[str, Frame]]:
+        """What the wheel's timers produce by ``now``: the measured ticks (as the estimator's timer
+        would have run them), then the profile windows the wheel has reached (track_offset)."""
+        out = [(self.prefix + frames.layout(name).topic, frame) for tick in self.efficiency.ticks_until(now)
                for name, frame in self.efficiency.measured_frames(tick)]
-        r = flat(topic, msg)
-        try:
-            if topic == "range":
-                for name, frame in self.profile.on_range(r.stamp, float(r.range), float(r.min_range), float(r.max_range), now):
-                    out += self._downstream(frame, now) if name == "profile_psd" else [(frames.layout(name).topic, frame)]
-            elif topic == "odom":
-                self.profile.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
-                self.efficiency.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
-            elif topic == "drawbar":
-                self.efficiency.on_drawbar(float(r.force_x), now, r.stamp)
-            elif topic == "joint_states":
-                self.efficiency.on_joints(r.name, r.velocity, r.effort, now, r.stamp)
-            elif topic == "tyre_pressure":
-                self.envelope.on_pressure(float(r.fluid_pressure), now, r.stamp)
-        except RoughtracError:
-            self.rejected[topic] += 1  # a bad message is counted and skipped, as the nodes do
+        for frame in self.envelope.delay.release(now):
+            out += self._downstream(frame, now)
+        return out
+
+    def on_profile(self, profile: Frame, now: float) -> list[tuple[str, Frame]]:
+        """A profile window of the wheel's track."""
+        out: list[tuple[str, Frame]] = []
+        for frame in self.envelope.delay.hold(profile):
+            out += self._downstream(frame, now)
         return out
 
     def _downstream(self, profile: Frame, now: float) -> list[tuple[str, Frame]]:
         """The rest of the chain for one profile frame; a stage that refuses a frame counts it
         under its input topic, as its node does, and the frame goes no further."""
-        out = [("roughness/profile_psd", profile)]
+        p = self.prefix
         try:
             enveloped = self.envelope.process(profile, now)
         except RoughtracError:
             self.rejected["profile_psd"] += 1
-            return out
+            return []
         response = self.response.process(enveloped)
-        out += [("roughness/enveloped_psd", enveloped), ("roughness/response_psd", response)]
+        out = [(p + "roughness/enveloped_psd", enveloped), (p + "roughness/response_psd", response)]
         try:
             pred, state = self.efficiency.process(response, now)
         except RoughtracError:
             self.rejected["response_psd"] += 1
             return out
-        out.append(("traction/state", state))
+        out.append((p + "traction/state", state))
         try:
             extras = self.efficiency.extras(response, pred)
         except RoughtracError:
             self.rejected["advice"] += 1
             return out
-        return out + [(frames.layout(name).topic, frame) for name, frame in extras]
+        return out + [(p + frames.layout(name).topic, frame) for name, frame in extras]
+
+    def on_input(self, kind: str, r: Any, now: float) -> None:
+        """One of the wheel's own inputs (a cdr.Reading): odom, joint_states, tyre_pressure, drawbar."""
+        if kind == "odom":
+            self.efficiency.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
+        elif kind == "drawbar":
+            self.efficiency.on_drawbar(float(r.force_x), now, r.stamp)
+        elif kind == "joint_states":
+            self.efficiency.on_joints(r.name, r.velocity, r.effort, now, r.stamp)
+        elif kind == "tyre_pressure":
+            self.envelope.on_pressure(float(r.fluid_pressure), now, r.stamp)
+
+
+class Chain:
+    """The four stages wired as the graph wires them, clocked by message time."""
+
+    def __init__(self, values: dict[str, Any]) -> None:
+        values = dict(values) | {"source": "range"}
+        self.profile = ProfileStage(ProfileConfig.build(values))
+        self.wheel = WheelChain(values)
+        self.envelope, self.response, self.efficiency = self.wheel.envelope, self.wheel.response, self.wheel.efficiency
+        self.rejected = self.wheel.rejected
+
+    TOPICS = ("range", "odom", "tyre_pressure", "joint_states", "drawbar")  # what the graph subscribes to
+
+    def feed(self, topic: str, msg: Any, now: float) -> list[tuple[str, Frame]]:
+        """One input message (a cdr.Reading or a full message) at time ``now`` [s]; the frames it
+        produced: what the timers produced before it, then the chain's frames if it completed a
+        profile window."""
+        out = self.wheel.due(now)
+        r = flat(topic, msg)
+        try:
+            if topic == "range":
+                for name, frame in self.profile.on_range(r.stamp, float(r.range), float(r.min_range), float(r.max_range), now):
+                    if name == "profile_psd":
+                        out += [("roughness/profile_psd", frame)] + self._downstream(frame, now)
+                    else:
+                        out.append((frames.layout(name).topic, frame))
+            else:
+                if topic == "odom":
+                    self.profile.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
+                self.wheel.on_input(topic, r, now)
+        except RoughtracError:
+            self.rejected[topic] += 1  # a bad message is counted and skipped, as the nodes do
+        return out
+
+    def _downstream(self, profile: Frame, now: float) -> list[tuple[str, Frame]]:
+        return self.wheel.on_profile(profile, now)
+
+
+class VehicleChain:
+    """A vehicle's graph (vehicle.py): a profile source per track, a wheel chain per driven wheel
+    under its name, and the vehicle stage, clocked by message time."""
+
+    def __init__(self, spec: VehicleSpec, values: dict[str, Any]) -> None:
+        self.spec = spec
+        self.tracks = {name: ProfileStage(ProfileConfig.build(track_values(spec, values))) for name in spec.tracks}
+        self.wheels = {w.name: WheelChain(wheel_values(spec, w, values), f"{w.name}/") for w in spec.driven}
+        v = values | spec.parameters
+        self.vehicle = VehicleStage(tuple(self.wheels), v["vehicle_rate"], v["vehicle_max_age"])
+        self.rejected: Counter = Counter()
+        self.range_topics = {topic.lstrip("/"): track for track, topic in spec.tracks.items()}
+
+    @property
+    def topics(self) -> dict[str, str | None]:
+        """The input topics (as a bag holds them, without the leading /) and their types."""
+        out: dict[str, str | None] = {t: INPUT_TYPES["range"] for t in self.range_topics}
+        out |= {"odom": INPUT_TYPES["odom"], "joint_states": INPUT_TYPES["joint_states"]}
+        for w in self.wheels:
+            out |= {f"{w}/tyre_pressure": INPUT_TYPES["tyre_pressure"], f"{w}/drawbar": INPUT_TYPES["drawbar"]}
+        return out
+
+    def feed(self, topic: str, msg: Any, now: float) -> list[tuple[str, Frame]]:
+        """One input message at time ``now`` [s]; the frames it produced (the wheels' timers' first)."""
+        out: list[tuple[str, Frame]] = []
+        for tick in self.vehicle.ticks_until(now):
+            out += self.vehicle.vehicle_frames(tick)
+        for chain in self.wheels.values():
+            out += chain.due(now)
+        kind = topic.rsplit("/", 1)[-1]
+        r = flat(kind, msg)
+        try:
+            if topic in self.range_topics:
+                track = self.range_topics[topic]
+                for name, frame in self.tracks[track].on_range(r.stamp, float(r.range), float(r.min_range), float(r.max_range), now):
+                    out.append((f"{track}/{frames.layout(name).topic}", frame))
+                    if name == "profile_psd":
+                        for w in self.spec.driven:
+                            if w.track == track:
+                                out += self.wheels[w.name].on_profile(frame, now)
+            elif topic in ("odom", "joint_states"):
+                if topic == "odom":
+                    for profile in self.tracks.values():
+                        profile.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
+                for chain in self.wheels.values():
+                    chain.on_input(topic, r, now)
+            else:
+                wheel = topic.split("/", 1)[0]
+                self.wheels[wheel].on_input(kind, r, now)
+        except RoughtracError:
+            self.rejected[topic] += 1
+        for t, frame in out:
+            if t.endswith("/traction/state"):
+                self.vehicle.on_state(t.split("/", 1)[0], frame)
+        return out
+
+    @property
+    def all_rejected(self) -> Counter:
+        """Rejections of the inputs and of every wheel's stages (these under ``<wheel>/``)."""
+        total = Counter(self.rejected)
+        for name, chain in self.wheels.items():
+            total.update({f"{name}/{k}": v for k, v in chain.rejected.items()})
+        return total
 
 
 class Progress:
@@ -207,10 +320,12 @@ def frame_message(store: Any, frame: Frame) -> Any:
 def write_frames(writer: BagWriter, time_ns: int, produced: list[tuple[str, Frame]]) -> None:
     """Write a chain's frames, with the Float64 η_n topics beside their states."""
     for out_topic, frame in produced:
-        writer.write(f"/{out_topic}", OUTPUT_TOPICS[out_topic], time_ns, frame_message(writer.store, frame))
-        scalar = {"traction/state": "traction/eta_n", "traction/measured_state": "traction/measured_eta_n"}.get(out_topic)
+        base = _base(out_topic)
+        writer.write(f"/{out_topic}", OUTPUT_TOPICS[base], time_ns, frame_message(writer.store, frame))
+        scalar = SCALARS.get(base)
         if scalar is not None:
-            writer.write(f"/{scalar}", OUTPUT_TOPICS[scalar], time_ns,
+            prefix = out_topic[: len(out_topic) - len(base)]
+            writer.write(f"/{prefix}{scalar}", OUTPUT_TOPICS[scalar], time_ns,
                          build(writer.store, "std_msgs/msg/Float64", data=float(frame.field("eta_n"))))
 
 
@@ -257,4 +372,100 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
             result.output = writer.close()
     result.rejected = chain.rejected
     result.dropped_readings = chain.profile.dropped_readings
+    return result
+
+
+@dataclass
+class VehicleResult:
+    """What a vehicle replay produced: each driven wheel's estimates, and the vehicle's."""
+
+    spec: VehicleSpec
+    wheels: dict[str, ReplayResult] = field(default_factory=dict)
+    vehicle: list[tuple[int, Frame, Frame]] = field(default_factory=list)  # (log time ns, vehicle/state, vehicle/wheels)
+    iri: dict[str, list[Frame]] = field(default_factory=dict)  # per track
+    messages: int = 0
+    rejected: Counter = field(default_factory=Counter)
+    ticks_skipped: int = 0
+    wall_seconds: float = 0.0
+    bag_seconds: float = 0.0
+    output: Path | None = None
+
+    def summary(self) -> dict[str, Any]:
+        """Per wheel and for the vehicle: windows, η_n mean and range, verdicts; throughput."""
+        eta = np.array([state.field("eta_n") for _, state, _ in self.vehicle])
+        verdicts = [state.header["validity"] for _, state, _ in self.vehicle]
+        out: dict[str, Any] = {
+            "vehicle": self.spec.name, "windows": len(self.vehicle), "messages": self.messages,
+            "eta_n_mean": float(eta.mean()) if eta.size else math.nan,
+            "eta_n_min": float(eta.min()) if eta.size else math.nan,
+            "eta_n_max": float(eta.max()) if eta.size else math.nan,
+            "validity": {level: sum(1 for v in verdicts if not math.isnan(v) and LEVELS[int(v)] == level) for level in LEVELS},
+            "ticks_skipped": self.ticks_skipped,
+            "wheels": {name: {k: v for k, v in r.summary().items()
+                              if k in ("windows", "eta_n_mean", "eta_n_min", "eta_n_max", "validity", "road_class", "eta_n_mean_valid")}
+                       for name, r in self.wheels.items()},
+            "iri_mean": {track: float(np.mean([f.field("iri") for f in frames_])) if frames_ else None
+                         for track, frames_ in self.iri.items()},
+            "rejected": dict(self.rejected), "bag_seconds": self.bag_seconds, "wall_seconds": self.wall_seconds,
+            "real_time_factor": self.bag_seconds / self.wall_seconds if self.wall_seconds > 0 else math.inf,
+        }
+        if self.output is not None:
+            out["output"] = str(self.output)
+        return out
+
+
+def replay_vehicle(bag: str | Path, out: str | Path | None, values: dict[str, Any], spec: VehicleSpec,
+                   progress: bool | None = None, overwrite: bool = False) -> VehicleResult:
+    """Run a vehicle's graph over ``bag``; write every frame to ``out`` (MCAP) unless None."""
+    chain = VehicleChain(spec, values)
+    result = VehicleResult(spec, wheels={name: ReplayResult() for name in chain.wheels}, iri={t: [] for t in spec.tracks})
+    with BagReader(bag, chain.topics) as reader:
+        reader.require(list(chain.range_topics))
+        result.bag_seconds = reader.duration_s
+        writer = BagWriter(out, "mcap", overwrite=overwrite) if out is not None else None
+        bar = Progress(reader.message_count, enabled=progress)
+        start = time.perf_counter()
+        profiles: dict[str, Frame] = {}
+        try:
+            i = -1
+            for i, (topic, _, time_ns, msg) in enumerate(reader.decoded()):
+                produced = chain.feed(topic, msg, time_ns * 1e-9)
+                for t, frame in produced:
+                    first, _, rest = t.partition("/")
+                    if rest == "roughness/profile_psd":
+                        profiles[first] = frame
+                    elif rest == "roughness/iri":
+                        result.iri[first].append(frame)
+                    elif rest == "traction/state":
+                        wheel = chain.wheels[first]
+                        track = next(w.track for w in spec.driven if w.name == first)
+                        result.wheels[first].estimates.append(Estimate(time_ns, int(frame.header["sequence"]), frame.field("eta_n"),
+                                                                       frame, None, profiles.get(track), wheel.efficiency.validity))
+                    elif rest == "traction/advice" and result.wheels[first].estimates:
+                        result.wheels[first].estimates[-1].advice = frame
+                    elif rest == "traction/measured_state":
+                        result.wheels[first].measured.append(frame)
+                    elif t == "vehicle/state":
+                        table = next(f for tt, f in produced if tt == "vehicle/wheels"
+                                     and f.header["sequence"] == frame.header["sequence"])
+                        result.vehicle.append((time_ns, frame, table))
+                if writer is not None and produced:
+                    write_frames(writer, time_ns, produced)
+                if i % 2000 == 0:
+                    bar.update(i)
+            result.messages = i + 1
+            if not result.vehicle:
+                raise BagError(f"{bag}: no vehicle state in {result.messages} messages: its rangers "
+                               f"({', '.join(chain.range_topics)}) do not cover one window_length of travel before every "
+                               f"driven wheel reaches it, or the wheels' states were refused ({dict(chain.all_rejected) or 'none'})")
+        except BaseException:
+            if writer is not None:
+                writer.abort()
+            raise
+        result.wall_seconds = time.perf_counter() - start
+        bar.close()
+        if writer is not None:
+            result.output = writer.close()
+    result.rejected = chain.all_rejected
+    result.ticks_skipped = chain.vehicle.skipped
     return result

@@ -157,3 +157,103 @@ def write_run(run: Run, directory: Path, tyre: Tyre | None = None, overwrite: bo
 def write_all(directory: Path) -> list[Path]:
     """Regenerate every sample run."""
     return [write_run(run, directory) for run in RUNS]
+
+
+@dataclass(frozen=True)
+class VehicleWheel:
+    """One wheel of the sample vehicle (as config/vehicle.yaml describes it)."""
+
+    name: str
+    track: str
+    offset: float  # m behind the track's ranger
+    mass: float  # kg on the wheel
+    pressure: float  # Pa
+    slip: float
+
+
+@dataclass(frozen=True)
+class VehicleRun:
+    """A sample bag of a four-wheel vehicle: two ranger tracks, a joint and a pressure per wheel."""
+
+    name: str
+    surface: str
+    duration: float  # s
+    speed: float  # m/s
+    wheels: tuple[VehicleWheel, ...]
+    seed: int
+
+
+# config/vehicle.yaml describes this vehicle: a 4x4 with the thesis's tyre all round, 300 kg on each
+# front wheel and 250 kg on each rear one, the rear right tyre at 206.8 kPa and the others at 137.9 kPa;
+# the rangers look at the road 0.6 m ahead of the front axle, the wheelbase is 2.6 m.
+VEHICLE_RUN = VehicleRun("four_wheel_classC", "classC", 40.0, 3.0, (
+    VehicleWheel("front_left", "left", 0.6, 300.0, 137.9e3, 0.18),
+    VehicleWheel("front_right", "right", 0.6, 300.0, 137.9e3, 0.18),
+    VehicleWheel("rear_left", "left", 3.2, 250.0, 137.9e3, 0.22),
+    VehicleWheel("rear_right", "right", 3.2, 250.0, 206.8e3, 0.22),
+), seed=21)
+SURFACES["classC"] = PowerLawRoad(go_of_class("C"), 2.0, label="ISO class C")
+
+
+def write_vehicle_run(run: VehicleRun, directory: Path, overwrite: bool = True) -> Path:
+    """Write the vehicle ``run``: each track's ranger sees its own profile of the surface; each
+    wheel turns at V/(r_r(1 − s)) with the torque-slip model's torque at its slip."""
+    from ..model.profile import random_profile
+
+    rng = np.random.default_rng(run.seed)
+    road = SURFACES[run.surface]
+    assert isinstance(road, PowerLawRoad)
+    out = BagWriter(directory / run.name, "mcap", overwrite=overwrite, compress=True)
+    store = out.store
+    messages: list[tuple[int, int, str, str, object]] = []
+
+    def make(msgtype: str, **fields: object) -> Any:
+        return build(store, msgtype, **fields)
+
+    def header(t: float, frame: str) -> tuple[Any, int]:
+        ns = START_NS + int(round(t * 1e9))
+        stamp = make("builtin_interfaces/msg/Time", sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        return make("std_msgs/msg/Header", stamp=stamp, frame_id=frame), ns
+
+    dx = 0.002
+    length = run.speed * (run.duration + 1.0) + 1.0
+    heights = {track: random_profile(length, dx, road.go, road.n, seed=run.seed * 10 + i, band=(0.1 / run.speed, 20.0))
+               for i, track in enumerate(sorted({w.track for w in run.wheels}))}
+    for track, h in heights.items():
+        x = np.arange(h.size) * dx
+        for t in _ticks(0.0, run.duration, RATES["range"]):
+            r = SENSOR_HEIGHT - float(np.interp(run.speed * t, x, h)) + rng.normal(0.0, NOISE["range"])
+            if rng.random() < DROPOUT:
+                r = RANGE_LIMITS[1] + 1.0
+            hd, ns = header(t, f"{track}_range_link")
+            messages.append((ns, 1, f"{track}/range", INPUT_TYPES["range"],
+                             make(INPUT_TYPES["range"], header=hd, radiation_type=0, field_of_view=0.1, min_range=RANGE_LIMITS[0],
+                                  max_range=RANGE_LIMITS[1], range=float(r), variance=NOISE["range"] ** 2)))
+    for t in _ticks(0.0, run.duration, RATES["odom"]):
+        hd, ns = header(t, "odom")
+        odom = make(INPUT_TYPES["odom"], header=hd, child_frame_id="base_link")
+        odom.pose.pose.position.x = run.speed * t
+        odom.pose.pose.orientation.w = 1.0
+        odom.twist.twist.linear.x = run.speed * (1.0 + rng.normal(0.0, NOISE["speed"]))
+        messages.append((ns, 0, "odom", INPUT_TYPES["odom"], odom))
+    omegas, torques = [], []
+    for w in run.wheels:
+        state = Tyre(mass=w.mass).at(w.pressure)
+        omegas.append(float(run.speed / (state.rolling_radius * (1.0 - w.slip))))
+        torques.append(float(OperatingPoint(w.pressure, run.speed, w.slip).drive_torque()))
+    for t in _ticks(0.0, run.duration, RATES["joint_states"]):
+        hd, ns = header(t, "")
+        velocity = np.array([o * (1.0 + rng.normal(0.0, NOISE["wheel"])) for o in omegas])
+        effort = np.array([q + rng.normal(0.0, NOISE["effort"]) for q in torques])
+        messages.append((ns, 0, "joint_states", INPUT_TYPES["joint_states"], make(INPUT_TYPES["joint_states"],
+            header=hd, name=[f"{w.name}_wheel" for w in run.wheels], position=np.array(omegas) * t, velocity=velocity, effort=effort)))
+    for w in run.wheels:
+        for t in _ticks(0.0, run.duration, RATES["tyre_pressure"]):
+            hd, ns = header(t, w.name)
+            messages.append((ns, 0, f"{w.name}/tyre_pressure", INPUT_TYPES["tyre_pressure"], make(INPUT_TYPES["tyre_pressure"],
+                header=hd, fluid_pressure=w.pressure + rng.normal(0.0, NOISE["pressure"]), variance=NOISE["pressure"] ** 2)))
+    messages.sort(key=lambda m: (m[0], m[1], m[2]))
+    with out:
+        for ns, _, topic, msgtype, msg in messages:
+            out.write(f"/{topic}", msgtype, ns, msg)
+    return out.path

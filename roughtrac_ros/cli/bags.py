@@ -26,7 +26,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
     values = params_from(args, warn)
     default = f"{Path(args.bag).name.rstrip('/') or 'bag'}-roughtrac"
     out = None if args.no_output else (args.out if args.out is not None else default)
-    result = replay_offline(args.bag, out, values, progress=False if args.no_progress else None, overwrite=args.overwrite)
+    progress = False if args.no_progress else None
+    if args.vehicle:
+        return _replay_vehicle(args, values, out, progress)
+    result = replay_offline(args.bag, out, values, progress=progress, overwrite=args.overwrite)
     s = result.summary()
     if args.json:
         print(json.dumps(s, indent=2))
@@ -48,12 +51,41 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _replay_vehicle(args: argparse.Namespace, values: dict[str, Any], out: str | None, progress: bool | None) -> int:
+    """``roughtrac replay BAG --vehicle FILE``."""
+    from ..bag.replay import replay_vehicle
+    from ..vehicle import load_vehicle
+
+    result = replay_vehicle(args.bag, out, values, load_vehicle(args.vehicle), progress=progress, overwrite=args.overwrite)
+    s = result.summary()
+    if args.json:
+        print(json.dumps(s, indent=2))
+        return 0
+    counts = s["validity"]
+    print(f"{args.bag}: vehicle {s['vehicle']!r}, {s['windows']} vehicle states over {s['bag_seconds']:.1f} s of bag")
+    print(f"  vehicle η_n mean {s['eta_n_mean']:.4f}, range {s['eta_n_min']:.4f}..{s['eta_n_max']:.4f}; verdicts (worst wheel): "
+          f"{counts['ok']} ok, {counts['caution']} caution, {counts['invalid']} invalid")
+    for name, w in s["wheels"].items():
+        c = w["validity"]
+        print(f"  {name:<16} η_n mean {w['eta_n_mean']:.4f} over {w['windows']} windows, class {w['road_class']}; "
+              f"{c['ok']} ok, {c['caution']} caution, {c['invalid']} invalid")
+    print(f"  {s['messages']} messages in {s['wall_seconds']:.2f} s: {s['real_time_factor']:.0f}× real time"
+          + (f"; dropped: {s['rejected']}" if s["rejected"] else ""))
+    if "output" in s:
+        print(f"  wrote {s['output']}")
+    if counts["invalid"]:
+        warn(f"{counts['invalid']} of {s['windows']} vehicle states have a wheel outside the model's assumptions (see the report)")
+    if s["ticks_skipped"]:
+        warn(f"{s['ticks_skipped']} vehicle ticks had a wheel without a recent state (a ranger gap, a refused state)")
+    return 0
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     """``roughtrac report BAG``: one self-contained HTML page."""
     from ..report import write_report
 
     target = args.out if args.out is not None else f"{Path(args.bag).name.rstrip('/') or 'bag'}-report.html"
-    out = write_report(args.bag, target, params_from(args, warn), overwrite=args.overwrite)
+    out = write_report(args.bag, target, params_from(args, warn), overwrite=args.overwrite, vehicle=args.vehicle)
     print(f"wrote {out}")
     return 0
 
@@ -74,6 +106,7 @@ def register(sub: Any) -> None:
     p.add_argument("--wait", type=number("--wait", 0.0, 3600.0, "s"), default=3.0,
                    help="with --live: seconds to wait for a subscriber on every topic (default 3)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--vehicle", metavar="FILE", help="a vehicle file (config/vehicle.yaml): one chain per wheel and the vehicle's η_n")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_replay)
 
@@ -82,5 +115,6 @@ def register(sub: Any) -> None:
     p.add_argument("-o", "--out", help="output HTML (default BAG-report.html)")
     add_overwrite(p, "report")
     add_params_options(p)
+    p.add_argument("--vehicle", metavar="FILE", help="a vehicle file: the vehicle's and each wheel's η_n")
     p.set_defaults(func=cmd_report)
 

@@ -58,4 +58,6 @@ def register(sub: Any) -> None:
     p.add_argument("--quiet", action="store_true", help="do not print η_n")
     p.add_argument("--managed", action="store_true",
                    help="run the lifecycle variants, unconfigured, for a lifecycle manager to bring up")
+    p.add_argument("--vehicle", metavar="FILE", help="a vehicle file (config/vehicle.yaml): a chain per wheel and the vehicle node")
+    p.add_argument("--processes", action="store_true", help="with --vehicle: one process per node (this one monitors them)")
     p.set_defaults(func=ros_command("roughtrac_ros.nodes.graph", "cmd_run"))

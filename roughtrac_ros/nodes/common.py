@@ -163,7 +163,8 @@ class NodeLogic:
             value = spec.default
             if name in overrides:
                 value = spec.coerce(name, overrides[name].value)  # raises naming the parameter
-            self.declare_parameter(name, value, descriptor(spec, name), ignore_override=True)  # type: ignore[attr-defined]
+            declared = list(value) if isinstance(value, tuple) else value  # rclpy takes a list for a string array
+            self.declare_parameter(name, declared, descriptor(spec, name), ignore_override=True)  # type: ignore[attr-defined]
             values[name] = value
         for name in sorted(set(overrides) - set(GRAPH_PARAMETERS) - ROS_PARAMETERS - _WARNED):
             _WARNED.add(name)  # once per process: the composed graph's four nodes share their overrides
@@ -184,7 +185,7 @@ class NodeLogic:
         """('', objects built from ``values``) or (why they are unusable, {})."""
         try:
             for name, spec in self.PARAMETERS.items():
-                spec.coerce(name, values[name])
+                values[name] = spec.coerce(name, values[name])  # as the stages take them (a list as a tuple)
             built = self.build(values)
             self.check_live(built)
             return "", built

@@ -19,20 +19,26 @@ from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64MultiArray
 
 from .. import frames
+from ..model.errors import RoughtracError
 from ..pipeline import iso_letter
 from ..stages import EnvelopeStage, TyreConfig
 from .common import OK, SENSOR_QOS, WARN, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode, spin_main, stamp_of, topic
-from .params import COMMON, ENVELOPE, TYRE
+from .params import COMMON, ENVELOPE, TRACK, TYRE
+
+RELEASE_PERIOD = 0.02  # s: how often a wheel behind its ranger looks for the frames it has reached
 
 
 class EnvelopingFilterLogic(NodeLogic):
-    """Applies the tyre's enveloping filter to each profile PSD frame."""
+    """Applies the tyre's enveloping filter to each profile PSD frame (for a wheel track_offset
+    behind its ranger, once the wheel reaches the window's road)."""
 
     NAME = "enveloping_filter"
-    PARAMETERS = TYRE | ENVELOPE | COMMON
+    PARAMETERS = TYRE | ENVELOPE | COMMON | TRACK
     iso_class = -1.0
 
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
+        if self.stage is not None and float(values["track_offset"]) != self.stage.delay.offset:
+            raise RoughtracError(f"track_offset is read at start ({self.stage.delay.offset:g} m): restart the node to change it")
         return {"_config": TyreConfig.build(values, self._live_pressures())}
 
     def _live_pressures(self) -> tuple[float, ...]:
@@ -50,6 +56,8 @@ class EnvelopingFilterLogic(NodeLogic):
         self.pub = self.publisher(Float64MultiArray, topic("enveloped_psd"))
         self.subscription(Float64MultiArray, topic("profile_psd"), self._on_frame, frames=True)
         self.subscription(FluidPressure, "tyre_pressure", self._on_pressure, SENSOR_QOS)
+        if self.stage.delay.offset > 0.0:
+            self.timer(RELEASE_PERIOD, self._release_due, "track delay")
 
     def _on_pressure(self, msg: FluidPressure) -> None:
         self.stage.on_pressure(msg.fluid_pressure, self.now(), stamp_of(msg))
@@ -57,6 +65,14 @@ class EnvelopingFilterLogic(NodeLogic):
     def _on_frame(self, msg: Float64MultiArray) -> None:
         frame = frames.decode(msg, "profile_psd")
         self.frames_in.tick()
+        for ready in self.stage.delay.hold(frame):
+            self._publish(ready)
+
+    def _release_due(self) -> None:
+        for ready in self.stage.delay.release(self.now()):
+            self._publish(ready)
+
+    def _publish(self, frame: frames.Frame) -> None:
         self.pub.publish(frames.encode(self.stage.process(frame, self.now())))
         self.iso_class = frame.header["iso_class"]
         self.frames_out.tick()
@@ -68,7 +84,9 @@ class EnvelopingFilterLogic(NodeLogic):
         values = {"frames_in": self.frames_in.count, "frames_out": self.frames_out.count, "frame_rate_hz": self.frames_in.rate,
                   "inflation_pressure_pa": pressure, "pressure_source": source,
                   "pressure_stale_events": self.stage.pressure.stale_events, "envelope": kind,
-                  "contact_length_m": float(2 * state.half_contact), "iso_class": iso_letter(self.iso_class)}
+                  "contact_length_m": float(2 * state.half_contact), "iso_class": iso_letter(self.iso_class),
+                  "track_offset_m": self.stage.delay.offset, "frames_held": len(self.stage.delay.held),
+                  "frames_dropped_held": self.stage.delay.dropped}
         if source == "stale":
             return WARN, "tyre_pressure stale: using parameter inflation_pressure", values
         return OK, f"enveloping ({kind}) at {pressure / 1e3:.1f} kPa", values

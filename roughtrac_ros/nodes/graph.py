@@ -1,8 +1,13 @@
 """``roughtrac run``: the four nodes in one process on a multi-threaded executor, and a console
-monitor printing the live η_n."""
+monitor printing the live η_n; ``--vehicle FILE``: a vehicle's graph (roughtrac_ros/vehicle.py),
+in one process or (``--processes``) one process per node."""
 
 from __future__ import annotations
 
+import functools
+import json
+import signal
+import subprocess
 import sys
 import time
 from typing import Any, TextIO
@@ -10,21 +15,31 @@ from typing import Any, TextIO
 import rclpy
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
 from .. import frames
 from ..model.errors import RoughtracError
 from ..pipeline import iso_letter
 from .common import FRAME_QOS, init_context, topic
-from .shutdown import spin_until_stopped, teardown_watchdog
+from ..vehicle import NodePlan, VehicleSpec, load_vehicle, node_plan
+from .shutdown import spin_until_stopped, stop_requested, teardown_watchdog
 from .efficiency_estimator import EfficiencyEstimator, ManagedEfficiencyEstimator
 from .enveloping_filter import EnvelopingFilter, ManagedEnvelopingFilter
-from .executor import PoolExecutor
+from .executor import LeanExecutor, PoolExecutor
 from .profile_publisher import ManagedProfilePublisher, ProfilePublisher
 from .tyre_response import ManagedTyreResponse, TyreResponse
+from .vehicle_efficiency import ManagedVehicleEfficiency, VehicleEfficiency
 
 NODES = (ProfilePublisher, EnvelopingFilter, TyreResponse, EfficiencyEstimator)
 MANAGED = (ManagedProfilePublisher, ManagedEnvelopingFilter, ManagedTyreResponse, ManagedEfficiencyEstimator)
+CLASSES: dict[str, tuple[type, type]] = {
+    "profile_publisher": (ProfilePublisher, ManagedProfilePublisher),
+    "enveloping_filter": (EnvelopingFilter, ManagedEnvelopingFilter),
+    "tyre_response": (TyreResponse, ManagedTyreResponse),
+    "efficiency_estimator": (EfficiencyEstimator, ManagedEfficiencyEstimator),
+    "vehicle_efficiency": (VehicleEfficiency, ManagedVehicleEfficiency),
+}
 
 
 class TractionMonitor(Node):
@@ -56,17 +71,124 @@ class TractionMonitor(Node):
         )
 
 
+class VehicleMonitor(Node):
+    """Prints the vehicle's η_n and each wheel's (vehicle/state with vehicle/wheels of the same
+    window, in whichever order they arrive) as one line per ``period`` seconds."""
+
+    def __init__(self, out: TextIO, period: float) -> None:
+        super().__init__("vehicle_monitor")
+        self.out, self.period, self._last = out, period, -1e9
+        self.received = 0
+        self._states: dict[int, frames.Frame] = {}
+        self._tables: dict[int, frames.Frame] = {}
+        for layout in ("vehicle_state", "vehicle_wheels"):
+            self.create_subscription(Float64MultiArray, frames.layout(layout).topic, functools.partial(self._on, layout), FRAME_QOS)
+
+    def _on(self, layout: str, msg: Float64MultiArray) -> None:
+        try:
+            frame = frames.decode(msg, layout)
+        except frames.FrameError as exc:
+            self.get_logger().warn(f"unreadable {frames.layout(layout).topic}: {exc}", throttle_duration_sec=5.0)
+            return
+        seq = int(frame.header["sequence"])
+        (self._states if layout == "vehicle_state" else self._tables)[seq] = frame
+        if seq not in self._states or seq not in self._tables:
+            return
+        state, table = self._states.pop(seq), self._tables.pop(seq)
+        for old in [k for k in (*self._states, *self._tables) if k < seq]:
+            self._states.pop(old, None)
+            self._tables.pop(old, None)
+        self.received += 1
+        now = time.monotonic()
+        if now - self._last < self.period:
+            return
+        self._last = now
+        wheels = "  ".join(f"{n} {e:.4f}" for n, e in zip(table.labels, table.column("eta_n")))
+        print(f"[vehicle] seq {seq:5d}  V {state.header['speed']:5.2f} m/s  η_n {state.field('eta_n'):.4f}  |  {wheels}",
+              file=self.out, flush=True)
+
+
+def _ros_value(value: Any) -> Any:
+    return list(value) if isinstance(value, tuple) else value
+
+
+def vehicle_nodes(spec: VehicleSpec, managed: bool = False) -> list[Node]:
+    """The nodes of a vehicle's graph (vehicle.node_plan), in this process."""
+    nodes = []
+    for plan in node_plan(spec):
+        plain, lifecycle = CLASSES[plan.executable]
+        cls = lifecycle if managed else plain
+        remaps = [arg for a, b in plan.remappings for arg in ("-r", f"{a}:={b}")]
+        nodes.append(cls(namespace=f"/{plan.namespace}" if plan.namespace else "/",
+                         parameter_overrides=[Parameter(k, value=_ros_value(v)) for k, v in plan.parameters.items()],
+                         cli_args=["--ros-args", *remaps] if remaps else None))
+    return nodes
+
+
+def process_command(plan: NodePlan, ros_args: list[str], managed: bool = False) -> list[str]:
+    """The command line that starts ``plan``'s node in a process of its own."""
+    args = [sys.executable, "-m", f"roughtrac_ros.nodes.{plan.executable}"] + (["--managed"] if managed else [])
+    args += ["--ros-args", "-r", f"__ns:=/{plan.namespace}" if plan.namespace else "__ns:=/"]
+    for name, value in plan.parameters.items():
+        args += ["-p", f"{name}:={json.dumps(_ros_value(value))}"]  # JSON is YAML: strings stay strings
+    for a, b in plan.remappings:
+        args += ["-r", f"{a}:={b}"]
+    return args + list(ros_args[1:] if ros_args[:1] == ["--ros-args"] else ros_args)
+
+
+def run_processes(spec: VehicleSpec, ros_args: list[str], duration: float | None, monitor: bool, period: float,
+                  managed: bool) -> int:
+    """A vehicle's graph as one process per node; this process monitors it and stops them all on
+    SIGINT/SIGTERM (or after ``duration``). 0 when every node stopped cleanly."""
+    children = [subprocess.Popen(process_command(plan, ros_args, managed)) for plan in node_plan(spec)]
+    executor = None
+    watcher = None
+    try:
+        end = None if duration is None else time.monotonic() + duration
+        if monitor:
+            init_context(["roughtrac"] + ros_args)
+            executor = LeanExecutor()
+            watcher = VehicleMonitor(sys.stdout, period)
+            executor.add_node(watcher)
+        while not stop_requested() and (end is None or time.monotonic() < end) and all(c.poll() is None for c in children):
+            if executor is not None:
+                spin_until_stopped(executor, 0.2)
+            else:
+                time.sleep(0.1)
+    finally:
+        if executor is not None and watcher is not None:
+            executor.remove_node(watcher)
+            executor.shutdown(timeout_sec=2.0)
+            watcher.destroy_node()
+            rclpy.try_shutdown()
+        for child in children:
+            if child.poll() is None:
+                child.send_signal(signal.SIGINT)
+        for child in children:
+            try:
+                child.wait(timeout=30.0)
+            except subprocess.TimeoutExpired:
+                child.kill()
+                child.wait()
+    failed = [c.returncode for c in children if c.returncode not in (0, None)]
+    return failed[0] if failed else 0
+
+
 def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool = True, period: float = 1.0,
-              managed: bool = False) -> int:
-    """Spin the composed graph until SIGINT/SIGTERM or ``duration`` seconds; 0 on a clean stop.
-    ``managed``: the lifecycle nodes, left unconfigured for the vehicle's lifecycle manager."""
+              managed: bool = False, vehicle: VehicleSpec | None = None) -> int:
+    """Spin the composed graph (or ``vehicle``'s) until SIGINT/SIGTERM or ``duration`` seconds; 0
+    on a clean stop. ``managed``: the lifecycle nodes, left unconfigured for the vehicle's
+    lifecycle manager."""
     init_context(["roughtrac"] + ros_args)
     executor = PoolExecutor(num_threads=2)  # one per core: more threads only contend for the GIL
     nodes: list[Node] = []
     try:
-        nodes = [cls() for cls in (MANAGED if managed else NODES)]
+        if vehicle is not None:
+            nodes = vehicle_nodes(vehicle, managed)
+        else:
+            nodes = [cls() for cls in (MANAGED if managed else NODES)]
         if monitor:
-            nodes.append(TractionMonitor(sys.stdout, period))
+            nodes.append(VehicleMonitor(sys.stdout, period) if vehicle is not None else TractionMonitor(sys.stdout, period))
         for node in nodes:
             executor.add_node(node)
         spin_until_stopped(executor, duration)
@@ -101,5 +223,13 @@ def _drain(executor: MultiThreadedExecutor, timeout: float) -> None:
 
 def cmd_run(args: Any) -> int:
     """``roughtrac run`` (arguments parsed by the CLI)."""
+    if args.vehicle is None:
+        if args.processes:
+            raise RoughtracError("--processes runs a vehicle's graph: give --vehicle FILE")
+        return run_graph(args.ros_args, duration=args.duration, monitor=not args.quiet, period=args.print_period,
+                         managed=args.managed)
+    spec = load_vehicle(args.vehicle)
+    if args.processes:
+        return run_processes(spec, args.ros_args, args.duration, not args.quiet, args.print_period, args.managed)
     return run_graph(args.ros_args, duration=args.duration, monitor=not args.quiet, period=args.print_period,
-                     managed=args.managed)
+                     managed=args.managed, vehicle=spec)

@@ -4,15 +4,17 @@ from __future__ import annotations
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
-from ..parameters import BAND, COMMON, ENVELOPE, OPERATING, PROFILE, TYRE, Spec
+from ..parameters import BAND, COMMON, ENVELOPE, OPERATING, PROFILE, TRACK, TYRE, VEHICLE, Spec
 
-__all__ = ["BAND", "COMMON", "ENVELOPE", "OPERATING", "PROFILE", "TYRE", "Spec", "descriptor"]
+__all__ = ["BAND", "COMMON", "ENVELOPE", "OPERATING", "PROFILE", "TRACK", "TYRE", "VEHICLE", "Spec", "descriptor"]
 
 
 def descriptor(spec: Spec, name: str) -> ParameterDescriptor:
     """The rclpy descriptor of a parameter, with a range rclpy enforces on every set."""
     d = ParameterDescriptor(name=name, description=spec.description)
-    if isinstance(spec.default, bool):
+    if isinstance(spec.default, tuple):
+        d.type = ParameterType.PARAMETER_STRING_ARRAY
+    elif isinstance(spec.default, bool):
         d.type = ParameterType.PARAMETER_BOOL
     elif isinstance(spec.default, int):
         d.type = ParameterType.PARAMETER_INTEGER

@@ -1,0 +1,274 @@
+"""A vehicle of several wheels (no ROS): its file (config/vehicle.yaml), the graph it stands for,
+and the vehicle stage that combines the wheels' traction.
+
+The graph: one profile source per ranger track, under the track's name (``<track>/range`` in,
+``<track>/roughness/profile_psd`` out); one chain (enveloping filter, tyre response, efficiency
+estimator) per driven wheel, under the wheel's name, fed by its track's profile, its own
+``tyre_pressure`` and ``drawbar``, and the vehicle's ``odom`` and ``joint_states`` (its joint);
+and the vehicle node, combining the wheels' latest ``traction/state`` at every tick of
+``vehicle_rate`` into ``vehicle/state``, ``vehicle/wheels`` and ``vehicle/eta_n``. A wheel ``offset`` metres behind its track's ranger
+meets the profile offset/V later: its chain holds each frame that long (stages.TrackDelay).
+"""
+
+from __future__ import annotations
+
+import collections
+import difflib
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from . import frames
+from .frames import Frame
+from .model.errors import RoughtracError
+from .model.tyre import GRAVITY
+from .model.vehicle import WheelTraction, vehicle_traction
+from .stages import Ticker
+
+FORMAT = "roughtrac-vehicle 1"
+NAME = re.compile(r"[a-z][a-z0-9_]{0,63}")  # a namespace token
+WHEEL_KEYS = ("name", "joint", "tyre_file", "load", "driven", "track", "offset")
+MAX_WHEELS = 32
+
+
+@dataclass(frozen=True)
+class WheelSpec:
+    """One wheel of the vehicle file."""
+
+    name: str  # its namespace
+    joint: str  # in joint_states
+    tyre_file: str  # "" = the thesis's tyre
+    load: float  # N, static
+    driven: bool
+    track: str
+    offset: float  # m behind the track's ranger
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """A vehicle file."""
+
+    name: str
+    tracks: dict[str, str]  # track → its ranger topic (relative)
+    wheels: tuple[WheelSpec, ...]
+    parameters: dict[str, Any]  # for every node
+    source: str = ""
+
+    @property
+    def driven(self) -> tuple[WheelSpec, ...]:
+        """The wheels that get a chain."""
+        return tuple(w for w in self.wheels if w.driven)
+
+
+def _fail(source: str, key: str, message: str) -> RoughtracError:
+    return RoughtracError(f"vehicle file {source}: {key}: {message}")
+
+
+def _keys(source: str, node: Any, key: str, allowed: tuple[str, ...], required: tuple[str, ...]) -> dict[str, Any]:
+    if not isinstance(node, dict):
+        raise _fail(source, key, f"must be a mapping, got {type(node).__name__}")
+    for name in node:
+        if name not in allowed:
+            near = difflib.get_close_matches(str(name), allowed, n=1)
+            raise _fail(source, f"{key}.{name}" if key else str(name), "unknown key" + (f" (did you mean {near[0]!r}?)" if near else ""))
+    for name in required:
+        if name not in node:
+            raise _fail(source, f"{key}.{name}" if key else name, "missing")
+    return node
+
+
+def parse_vehicle(data: Any, source: str = "<vehicle>", base: Path | None = None) -> VehicleSpec:
+    """The vehicle a parsed vehicle file describes (tyre files relative to ``base``)."""
+    from .parameters import ALL as PARAMETERS
+
+    top = _keys(source, data, "", ("format", "name", "tracks", "wheels", "parameters"), ("format", "name", "tracks", "wheels"))
+    if top["format"] != FORMAT:
+        raise _fail(source, "format", f"must be {FORMAT!r}, got {top['format']!r}")
+    tracks_node = top["tracks"]
+    if not isinstance(tracks_node, dict) or not tracks_node:
+        raise _fail(source, "tracks", "must map each track's name to {range: <ranger topic>}")
+    tracks = {}
+    for name, spec in tracks_node.items():
+        if not isinstance(name, str) or not NAME.fullmatch(name):
+            raise _fail(source, f"tracks.{name}", "a track's name must be a ROS name token (a-z, 0-9, _)")
+        spec = _keys(source, spec or {}, f"tracks.{name}", ("range",), ())
+        tracks[name] = str(spec.get("range", f"{name}/range"))
+    wheels_node = top["wheels"]
+    if not isinstance(wheels_node, list) or not wheels_node or len(wheels_node) > MAX_WHEELS:
+        raise _fail(source, "wheels", f"must be a list of 1 to {MAX_WHEELS} wheels")
+    wheels = []
+    for i, node in enumerate(wheels_node):
+        key = f"wheels[{i}]"
+        w = _keys(source, node, key, WHEEL_KEYS, ("name", "joint", "load", "driven", "track"))
+        name = w["name"]
+        if not isinstance(name, str) or not NAME.fullmatch(name) or name in tracks or name == "vehicle":
+            raise _fail(source, f"{key}.name", f"{name!r} must be a ROS name token (a-z, 0-9, _), not a track's or 'vehicle'")
+        if w["track"] not in tracks:
+            raise _fail(source, f"{key}.track", f"{w['track']!r} is not one of the tracks ({', '.join(tracks)})")
+        if not isinstance(w["driven"], bool):
+            raise _fail(source, f"{key}.driven", "must be true or false")
+        load, offset = _number(source, w["load"], f"{key}.load"), _number(source, w.get("offset", 0.0), f"{key}.offset")
+        if not 1.0 <= load <= 1e6:
+            raise _fail(source, f"{key}.load", f"must be a static load in [1, 1e6] N, got {load:g}")
+        if not 0.0 <= offset <= 100.0:
+            raise _fail(source, f"{key}.offset", f"must be 0..100 m behind the track's ranger, got {offset:g}")
+        tyre_file = str(w.get("tyre_file", "") or "")
+        if tyre_file and base is not None and not Path(tyre_file).is_absolute():
+            tyre_file = str((base / tyre_file).resolve())
+        wheels.append(WheelSpec(name, str(w["joint"]), tyre_file, load, w["driven"], w["track"], offset))
+    names = [w.name for w in wheels]
+    if len(set(names)) != len(names):
+        raise _fail(source, "wheels", "two wheels share a name")
+    if not any(w.driven for w in wheels):
+        raise _fail(source, "wheels", "no wheel is driven: the model is a driven wheel's")
+    parameters = top.get("parameters") or {}
+    if not isinstance(parameters, dict):
+        raise _fail(source, "parameters", "must map parameter names to values")
+    for name in parameters:
+        if name not in PARAMETERS:
+            near = difflib.get_close_matches(str(name), list(PARAMETERS), n=1)
+            raise _fail(source, f"parameters.{name}", "not a roughtrac parameter" + (f" (did you mean {near[0]!r}?)" if near else ""))
+        if name in WHEEL_PARAMETERS:
+            raise _fail(source, f"parameters.{name}", "is set per wheel by the vehicle file (tyre_file, load, joint, offset)")
+    return VehicleSpec(str(top["name"]), tracks, tuple(wheels), dict(parameters), source)
+
+
+WHEEL_PARAMETERS = ("tyre_file", "tyre_mass", "wheel_joint", "track_offset", "source")
+
+
+def _number(source: str, value: Any, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+        raise _fail(source, key, f"must be a number, got {value!r}")
+    return float(value)
+
+
+def load_vehicle(path: str | Path) -> VehicleSpec:
+    """Read a vehicle file (YAML); tyre files in it are relative to its folder."""
+    import yaml
+
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise RoughtracError(f"vehicle file {p}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RoughtracError(f"vehicle file {p}: cannot be read ({exc.__class__.__name__})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError:
+        raise RoughtracError(f"vehicle file {p}: not valid YAML") from None
+    return parse_vehicle(data, str(p), p.resolve().parent)
+
+
+def track_values(spec: VehicleSpec, base: dict[str, Any]) -> dict[str, Any]:
+    """Parameters of a track's profile source."""
+    return base | spec.parameters | {"source": "range"}
+
+
+def wheel_values(spec: VehicleSpec, wheel: WheelSpec, base: dict[str, Any]) -> dict[str, Any]:
+    """Parameters of a wheel's chain."""
+    return base | spec.parameters | {"source": "range", "tyre_file": wheel.tyre_file, "tyre_mass": wheel.load / GRAVITY,
+                                     "wheel_joint": wheel.joint, "track_offset": wheel.offset}
+
+
+@dataclass(frozen=True)
+class NodePlan:
+    """One node of the vehicle graph: which, where, with what (what a launch file or a composed
+    process needs to start it)."""
+
+    executable: str  # the console script
+    namespace: str  # relative to the vehicle's
+    parameters: dict[str, Any]  # only those the vehicle sets (the rest: defaults or a params file)
+    remappings: tuple[tuple[str, str], ...]
+
+
+def node_plan(spec: VehicleSpec) -> list[NodePlan]:
+    """Every node of the vehicle graph, profile sources first and the vehicle node last."""
+    plans = [NodePlan("profile_publisher", track, spec.parameters | {"source": "range"},
+                      (("range", f"/{topic.lstrip('/')}"), ("odom", "/odom"))) for track, topic in spec.tracks.items()]
+    for w in spec.driven:
+        values = spec.parameters | {"tyre_file": w.tyre_file, "tyre_mass": w.load / GRAVITY, "wheel_joint": w.joint,
+                                    "track_offset": w.offset}
+        plans.append(NodePlan("enveloping_filter", w.name, values, (("roughness/profile_psd", f"/{w.track}/roughness/profile_psd"),)))
+        plans.append(NodePlan("tyre_response", w.name, values, ()))
+        plans.append(NodePlan("efficiency_estimator", w.name, values, (("odom", "/odom"), ("joint_states", "/joint_states"))))
+    plans.append(NodePlan("vehicle_efficiency", "", spec.parameters | {"wheels": [w.name for w in spec.driven]}, ()))
+    return plans
+
+
+VEHICLE_LAG = 0.1  # s: a tick combines the states stamped this long before it, so those in flight have arrived
+
+
+class VehicleStage:
+    """The vehicle node's logic: at every tick of ``rate`` [Hz] (on the bag's or the vehicle's
+    clock, at multiples of the period), each driven wheel's latest state stamped VEHICLE_LAG
+    before the tick, combined into the vehicle's. A wheel whose latest state is older than
+    ``max_age`` [s] (a ranger gap, a refused slip) leaves the tick without a vehicle state: a
+    figure is never made of some wheels' present and another's past."""
+
+    def __init__(self, wheels: tuple[str, ...], rate: float = 1.0, max_age: float = 5.0) -> None:
+        if not wheels:
+            raise RoughtracError("the vehicle node needs the names of its driven wheels (parameter wheels)")
+        self.wheels = tuple(wheels)
+        self.rate, self.max_age = float(rate), float(max_age)
+        self.states: dict[str, collections.deque[tuple[float, Frame]]] = {w: collections.deque(maxlen=64) for w in self.wheels}
+        self.ticker = Ticker()
+        self.skipped = 0  # ticks without a fresh state of every wheel
+        self.last: tuple[Frame, Frame] | None = None
+
+    def apply(self, config: tuple[tuple[str, ...], float, float]) -> None:
+        """Adopt new parameters (the wheels are fixed at start: the node refuses a change)."""
+        _, self.rate, self.max_age = config
+
+    def on_state(self, wheel: str, state: Frame) -> None:
+        """A wheel's traction/state."""
+        if wheel not in self.states:
+            raise RoughtracError(f"{wheel!r} is not one of the vehicle's driven wheels ({', '.join(self.wheels)})")
+        stamp = state.header["stamp_sec"] + state.header["stamp_nanosec"] * 1e-9
+        history = self.states[wheel]
+        if history and stamp < history[-1][0] - 1.0:
+            history.clear()  # the clock jumped back (a looped replay)
+        history.append((stamp, state))
+
+    def ticks_until(self, now: float) -> list[float]:
+        """The ticks [s] due by ``now`` that have not run yet."""
+        return self.ticker.due(now, 1.0 / self.rate)
+
+    def vehicle_frames(self, tick: float) -> list[tuple[str, Frame]]:
+        """The vehicle's state and wheel table at ``tick`` [s], or nothing when a wheel has no
+        state younger than max_age stamped by tick − VEHICLE_LAG."""
+        at = tick - VEHICLE_LAG
+        chosen = []
+        for wheel in self.wheels:
+            state = next((f for stamp, f in reversed(self.states[wheel]) if stamp <= at + 1e-9), None)
+            if state is None or at - (state.header["stamp_sec"] + state.header["stamp_nanosec"] * 1e-9) > self.max_age:
+                if all(self.states.values()):
+                    self.skipped += 1  # not while the rear wheels have yet to reach the first window
+                return []
+            chosen.append(state)
+        return self._frames(chosen, tick)
+
+    def _frames(self, states: list[Frame], tick: float) -> list[tuple[str, Frame]]:
+        import numpy as np
+
+        traction = vehicle_traction([WheelTraction(s.field("dbp_mean"), s.field("dbp_std"), s.field("speed"), s.field("torque"),
+                                                   s.field("omega")) for s in states])
+        verdicts = [s.header["validity"] for s in states]
+        worst = float("nan") if any(math.isnan(v) for v in verdicts) else max(verdicts)
+        ns = round(tick * 1e9)
+        header = states[0].with_header(validity=worst, slip=float("nan"), torque=float("nan"),
+                                       speed=float(np.mean([s.field("speed") for s in states])),
+                                       stamp_sec=float(ns // 1_000_000_000), stamp_nanosec=float(ns % 1_000_000_000),
+                                       sequence=float(round(tick * self.rate)))
+        vehicle = frames.state_frame("vehicle_state", header, eta_n=traction.eta_n, eta=traction.eta,
+                                     power_out=traction.power_out, power_in=traction.power_in, driven_wheels=len(states))
+        columns = {name: np.array([s.field(name) for s in states]) for name in
+                   ("eta_n", "eta", "dbp_mean", "dbp_std", "speed", "torque", "omega", "slip", "inflation_pressure")}
+        columns["validity"] = np.array(verdicts)
+        columns["stamp"] = np.array([s.header["stamp_sec"] + s.header["stamp_nanosec"] * 1e-9 for s in states])
+        columns["sequence"] = np.array([s.header["sequence"] for s in states])
+        table = frames.table_frame("vehicle_wheels", header, np.arange(len(states), dtype=float), labels=self.wheels, **columns)
+        self.last = (vehicle, table)
+        return [("vehicle/state", vehicle), ("vehicle/wheels", table)]

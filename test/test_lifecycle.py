@@ -1,0 +1,131 @@
+"""Managed (lifecycle) nodes driven as a lifecycle manager drives them: through their
+change_state and get_state services, launch-free, in a private context."""
+
+from __future__ import annotations
+
+import pytest
+
+from ros_helpers import Graph, Probe  # skips without rclpy
+
+from lifecycle_msgs.msg import State, Transition  # noqa: E402
+from lifecycle_msgs.srv import ChangeState, GetState  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from roughtrac_ros.nodes.common import FRAME_QOS  # noqa: E402
+from roughtrac_ros.nodes.efficiency_estimator import ManagedEfficiencyEstimator  # noqa: E402
+from roughtrac_ros.nodes.enveloping_filter import ManagedEnvelopingFilter  # noqa: E402
+from roughtrac_ros.nodes.profile_publisher import ManagedProfilePublisher  # noqa: E402
+from roughtrac_ros.nodes.tyre_response import ManagedTyreResponse  # noqa: E402
+from roughtrac_ros.nodes.vehicle_efficiency import ManagedVehicleEfficiency  # noqa: E402
+
+CHAIN = (ManagedProfilePublisher, ManagedEnvelopingFilter, ManagedTyreResponse, ManagedEfficiencyEstimator)
+IDS = {"configure": Transition.TRANSITION_CONFIGURE, "activate": Transition.TRANSITION_ACTIVATE,
+       "deactivate": Transition.TRANSITION_DEACTIVATE, "cleanup": Transition.TRANSITION_CLEANUP,
+       "shutdown": Transition.TRANSITION_UNCONFIGURED_SHUTDOWN, "shutdown_inactive": Transition.TRANSITION_INACTIVE_SHUTDOWN,
+       "shutdown_active": Transition.TRANSITION_ACTIVE_SHUTDOWN}
+
+
+class Manager:
+    """What a lifecycle manager does: service calls to change_state and get_state."""
+
+    def __init__(self, graph: Graph, probe: Probe) -> None:
+        self.graph, self.probe = graph, probe
+        self.clients: dict[str, tuple] = {}
+
+    def _clients(self, node: str) -> tuple:
+        if node not in self.clients:
+            self.clients[node] = (self.probe.create_client(ChangeState, f"/{node}/change_state"),
+                                  self.probe.create_client(GetState, f"/{node}/get_state"))
+            for client in self.clients[node]:
+                assert self.graph.spin_until(client.service_is_ready, 10.0), node
+        return self.clients[node]
+
+    def _call(self, client, request):
+        future = client.call_async(request)
+        assert self.graph.spin_until(future.done, 10.0)
+        return future.result()
+
+    def change(self, node: str, transition: str) -> bool:
+        return self._call(self._clients(node)[0], ChangeState.Request(transition=Transition(id=IDS[transition]))).success
+
+    def state(self, node: str) -> int:
+        return self._call(self._clients(node)[1], GetState.Request()).current_state.id
+
+
+@pytest.fixture()
+def managed():
+    graph = Graph()
+    probe = Probe(graph.context)
+    graph.nodes.append(probe)
+    graph.executor.add_node(probe)
+    try:
+        yield graph, probe, Manager(graph, probe)
+    finally:
+        graph.close()
+
+
+@pytest.mark.parametrize("cls, params", [(c, {}) for c in CHAIN] + [(ManagedVehicleEfficiency, {"wheels": ["a", "b"]})],
+                         ids=lambda x: getattr(x, "NAME", ""))
+def test_every_transition_of_every_node(managed, cls, params):
+    graph, probe, manager = managed
+    node = graph.add(cls, **params)
+    name = node.get_name()
+    assert manager.state(name) == State.PRIMARY_STATE_UNCONFIGURED and node.stage is None
+    assert manager.change(name, "configure") and manager.state(name) == State.PRIMARY_STATE_INACTIVE
+    stage = node.stage
+    assert stage is not None and node._entities  # configure built the stage and the entities
+    assert manager.change(name, "activate") and manager.state(name) == State.PRIMARY_STATE_ACTIVE and node.active
+    assert manager.change(name, "deactivate") and manager.state(name) == State.PRIMARY_STATE_INACTIVE and not node.active
+    assert node.stage is stage  # deactivate keeps the state
+    assert manager.change(name, "activate") and node.stage is stage
+    assert manager.change(name, "deactivate")
+    assert manager.change(name, "cleanup") and manager.state(name) == State.PRIMARY_STATE_UNCONFIGURED
+    assert node.stage is None and not node._entities  # cleanup released everything
+    assert manager.change(name, "configure") and manager.change(name, "activate")
+    assert manager.change(name, "shutdown_active") and manager.state(name) == State.PRIMARY_STATE_FINALIZED
+    assert node.stage is None and not node._entities
+
+
+def test_a_bad_parameter_is_refused_at_configure_and_a_good_one_then_configures(managed, tmp_path):
+    graph, probe, manager = managed
+    node = graph.add(ManagedEnvelopingFilter, tyre_file=str(tmp_path / "missing.yaml"))
+    name = node.get_name()
+    assert not manager.change(name, "configure")
+    assert manager.state(name) == State.PRIMARY_STATE_UNCONFIGURED and node.stage is None and not node._entities
+    # The value waits for configure (no stage yet), and with it configure succeeds.
+    assert node.set_parameters([Parameter("tyre_file", value="")])[0].successful
+    assert manager.change(name, "configure") and manager.state(name) == State.PRIMARY_STATE_INACTIVE
+    # Once configured, a bad value is refused by the set itself and the old one stays.
+    result = node.set_parameters([Parameter("tyre_file", value=str(tmp_path / "missing.yaml"))])[0]
+    assert not result.successful and "no such file" in result.reason and node.p["tyre_file"] == ""
+
+
+def test_an_inactive_graph_publishes_nothing_and_an_active_one_does(managed):
+    graph, probe, manager = managed
+    probe.listen(Float64MultiArray, "traction/state", FRAME_QOS)
+    probe.listen(Float64MultiArray, "roughness/profile_psd", FRAME_QOS)
+    nodes = [graph.add(cls, publish_rate=20.0) if cls is ManagedProfilePublisher else graph.add(cls) for cls in CHAIN]
+    for node in nodes:
+        assert manager.change(node.get_name(), "configure")
+    graph.spin_for(1.0)
+    assert not probe.received["roughness/profile_psd"] and not probe.received["traction/state"]  # inactive: silent
+    for node in reversed(nodes):  # downstream first, as a manager brings a pipeline up
+        assert manager.change(node.get_name(), "activate")
+    assert graph.spin_until(lambda: len(probe.received["traction/state"]) >= 5, 10.0)
+    estimator = nodes[-1]
+    stage, seen = estimator.stage, estimator.frames_in.count
+    for node in nodes:
+        assert manager.change(node.get_name(), "deactivate")
+    graph.spin_for(0.3)
+    count = len(probe.received["traction/state"])
+    graph.spin_for(1.0)
+    assert len(probe.received["traction/state"]) == count  # deactivated: silent again
+    for node in reversed(nodes):
+        assert manager.change(node.get_name(), "activate")
+    assert graph.spin_until(lambda: len(probe.received["traction/state"]) >= count + 3, 10.0)
+    assert estimator.stage is stage and estimator.frames_in.count > seen  # the state carried on
+    for node in nodes:
+        assert manager.change(node.get_name(), "deactivate") and manager.change(node.get_name(), "cleanup")
+    graph.spin_for(0.3)
+    assert probe.count_publishers("/traction/state") == 0 and probe.count_publishers("/roughness/profile_psd") == 0

@@ -1,0 +1,229 @@
+"""A vehicle: its file, the power-weighted vehicle η_n, rear wheels meeting the road later, the
+four-wheel sample bag offline and live (in one process and one process per node)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from roughtrac_ros import frames
+from roughtrac_ros.cli import main
+from roughtrac_ros.model.errors import RoughtracError
+from roughtrac_ros.model.vehicle import WheelTraction, vehicle_traction
+from roughtrac_ros.parameters import defaults
+from roughtrac_ros.stages import TrackDelay
+from roughtrac_ros.vehicle import VehicleStage, load_vehicle, node_plan
+
+pytest.importorskip("rosbags")
+from roughtrac_ros.bag.io import BagReader  # noqa: E402
+from roughtrac_ros.bag.replay import Chain, replay_vehicle  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+VEHICLE = ROOT / "config" / "vehicle.yaml"
+BAG = ROOT / "bags" / "four_wheel_classC"
+CLI = [sys.executable, "-m", "roughtrac_ros.cli"]
+
+
+@pytest.fixture(scope="module")
+def offline():
+    return replay_vehicle(BAG, None, defaults(), load_vehicle(VEHICLE))
+
+
+# ------------------------------------------------------------------------------ the file
+def _doc():
+    return yaml.safe_load(VEHICLE.read_text())
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda d: d["wheels"][0].pop("joint"), "wheels[0].joint: missing"),
+    (lambda d: d["wheels"][1].__setitem__("track", "middle"), "wheels[1].track: 'middle' is not one of the tracks"),
+    (lambda d: d["wheels"][2].__setitem__("loads", 1.0), "wheels[2].loads: unknown key (did you mean 'load'?)"),
+    (lambda d: d["wheels"][0].__setitem__("name", "Front Left"), "wheels[0].name: 'Front Left' must be a ROS name token"),
+    (lambda d: d["wheels"][3].__setitem__("name", "front_left"), "wheels: two wheels share a name"),
+    (lambda d: [w.__setitem__("driven", False) for w in d["wheels"]], "wheels: no wheel is driven"),
+    (lambda d: d["wheels"][0].__setitem__("offset", -1.0), "wheels[0].offset: must be 0..100 m"),
+    (lambda d: d["parameters"].__setitem__("tyre_file", "x.yaml"), "parameters.tyre_file: is set per wheel"),
+    (lambda d: d["parameters"].__setitem__("inflation_presure", 1.0), "parameters.inflation_presure: not a roughtrac parameter (did you mean 'inflation_pressure'?)"),
+])
+def test_a_bad_vehicle_file_is_one_line_naming_the_key(tmp_path, capsys, change, words):
+    doc = _doc()
+    change(doc)
+    path = tmp_path / "v.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(RoughtracError) as err:
+        load_vehicle(path)
+    assert words in str(err.value)
+    assert main(["replay", str(BAG), "--vehicle", str(path), "--no-output"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0]
+
+
+def test_the_plan_of_the_sample_vehicle():
+    spec = load_vehicle(VEHICLE)
+    plans = node_plan(spec)
+    assert [p.executable for p in plans] == ["profile_publisher"] * 2 + ["enveloping_filter", "tyre_response",
+                                                                         "efficiency_estimator"] * 4 + ["vehicle_efficiency"]
+    rear = next(p for p in plans if p.namespace == "rear_right" and p.executable == "enveloping_filter")
+    assert rear.parameters["track_offset"] == 3.2 and rear.parameters["tyre_mass"] == pytest.approx(250.0)
+    assert ("roughness/profile_psd", "/right/roughness/profile_psd") in rear.remappings
+    assert Path(rear.parameters["tyre_file"]).is_file()  # relative to the vehicle file's folder
+
+
+# ---------------------------------------------------------------------------- the physics
+def test_the_vehicle_eta_n_is_the_power_weighted_mean_of_the_wheels():
+    wheels = [WheelTraction(900.0, 12.0, 3.0, 300.0, 10.0), WheelTraction(700.0, 30.0, 3.1, 250.0, 11.0),
+              WheelTraction(-50.0, 5.0, 3.0, 20.0, 9.0)]
+    v = vehicle_traction(wheels)
+    own = [(w.dbp_mean - w.dbp_std) * w.speed / w.power_in for w in wheels]
+    assert v.eta_n == pytest.approx(np.average(own, weights=[w.power_in for w in wheels]), rel=1e-12)
+    assert v.eta == pytest.approx(sum(w.dbp_mean * w.speed for w in wheels) / sum(w.power_in for w in wheels), rel=1e-12)
+    with pytest.raises(RoughtracError, match="at least one driven wheel"):
+        vehicle_traction([])
+
+
+def test_a_rear_wheel_meets_the_road_offset_over_v_later():
+    delay = TrackDelay(2.6)
+    header = frames.new_header(stamp_sec=100.0, stamp_nanosec=0.0, speed=2.0)
+    frame = frames.table_frame("profile_psd", header, np.array([0.1, 0.2]), psd_y1=np.array([1e-5, 1e-6]))
+    assert delay.hold(frame) == [] and delay.release(101.29) == []
+    (out,) = delay.release(101.3)  # 2.6 m at 2 m/s
+    assert out.stamp == (101, 300_000_000) and out.header["sequence"] == frame.header["sequence"]
+    delay.hold(frame)
+    assert delay.release(50.0) == [] and not delay.held  # the clock jumped back: the road is not ahead any more
+    assert TrackDelay(0.0).hold(frame) == [frame]
+
+
+def test_the_vehicle_stage_ticks_on_every_wheels_latest_state_and_skips_a_silent_one(offline):
+    stage = VehicleStage(("a", "b"), rate=1.0, max_age=2.0)
+    state = offline.wheels["front_left"].estimates[0].state
+    t0 = state.header["stamp_sec"] + state.header["stamp_nanosec"] * 1e-9
+
+    def at(seconds):
+        ns = round((t0 + seconds) * 1e9)
+        return frames.Frame("traction_state", state.header | {"stamp_sec": float(ns // 1_000_000_000),
+                                                              "stamp_nanosec": float(ns % 1_000_000_000)}, values=state.values)
+
+    stage.on_state("a", at(0.0))
+    tick = math.ceil(t0 + 0.5)
+    assert stage.vehicle_frames(tick) == [] and stage.skipped == 0  # b has not reached its first window yet
+    stage.on_state("b", at(0.0))
+    stage.on_state("b", at(tick - t0 - 0.05))  # stamped after tick − VEHICLE_LAG: not used at this tick
+    names = [n for n, _ in stage.vehicle_frames(tick)]
+    assert names == ["vehicle/state", "vehicle/wheels"] and stage.last[1].column("stamp")[1] == pytest.approx(t0)
+    assert stage.last[0].stamp == (tick, 0)
+    assert stage.vehicle_frames(tick + 3) == [] and stage.skipped == 1  # a's state is 3 s old: no vehicle figure
+    with pytest.raises(RoughtracError, match="not one of the vehicle's driven wheels"):
+        stage.on_state("c", state)
+
+
+# ------------------------------------------------------------------------- the sample bag
+def test_the_four_wheel_bag_gives_each_wheel_and_the_vehicle(offline):
+    s = offline.summary()
+    assert s["windows"] >= 25 and set(s["wheels"]) == {"front_left", "front_right", "rear_left", "rear_right"}
+    assert s["ticks_skipped"] == 0 and not s["rejected"]
+    for ns, state, table in offline.vehicle:
+        assert table.labels == ("front_left", "front_right", "rear_left", "rear_right")
+        c = table.column
+        # The vehicle's figure, by hand from the wheels' columns: Σ(E[DBP] − σ)V / ΣTω.
+        by_hand = np.sum((c("dbp_mean") - c("dbp_std")) * c("speed")) / np.sum(c("torque") * c("omega"))
+        assert state.field("eta_n") == pytest.approx(by_hand, rel=1e-12)
+        assert state.field("eta_n") == pytest.approx(np.average(c("eta_n"), weights=c("torque") * c("omega")), rel=1e-12)
+        tick = state.header["stamp_sec"] + state.header["stamp_nanosec"] * 1e-9
+        assert np.all(c("stamp") <= tick - 0.1 + 1e-9) and ns * 1e-9 >= tick  # states from before the tick, made after it
+        assert c("inflation_pressure")[3] == pytest.approx(206.8e3, rel=0.01)  # rear right, its own gauge
+        assert c("inflation_pressure")[0] == pytest.approx(137.9e3, rel=0.01)
+        assert c("slip")[2] == pytest.approx(0.22, abs=0.01) and c("slip")[0] == pytest.approx(0.18, abs=0.01)
+    # Each rear wheel meets a window's road (3.2 − 0.6) m / V after the front wheel of its track.
+    for front, rear in (("front_left", "rear_left"), ("front_right", "rear_right")):
+        rears = {e.sequence: e.state for e in offline.wheels[rear].estimates}
+        for e in offline.wheels[front].estimates:
+            if e.sequence in rears:
+                lag = (rears[e.sequence].stamp[0] - e.state.stamp[0]) + (rears[e.sequence].stamp[1] - e.state.stamp[1]) * 1e-9
+                assert lag == pytest.approx(2.6 / e.state.header["speed"], abs=1e-6)
+
+
+def test_a_wheel_of_the_vehicle_is_the_single_wheel_chain(offline):
+    """front_left's chain is the single-wheel graph fed its track's ranger, its joint and gauge."""
+    values = defaults() | {"tyre_mass": 300.0, "wheel_joint": "front_left_wheel", "track_offset": 0.6,
+                           "tyre_file": str(ROOT / "config" / "tyres" / "michelin_7.00R16_xcl.yaml")}
+    chain, states = Chain(values), []
+    rename = {"left/range": "range", "front_left/tyre_pressure": "tyre_pressure", "odom": "odom", "joint_states": "joint_states"}
+    with BagReader(BAG, {t: None for t in rename}) as reader:
+        for topic, _, ns, msg in reader.decoded():
+            states += [f for t, f in chain.feed(rename[topic], msg, ns * 1e-9) if t == "traction/state"]
+    want = [e.state for e in offline.wheels["front_left"].estimates]
+    assert [s.values for s in states] == [w.values for w in want] and [s.stamp for s in states] == [w.stamp for w in want]
+
+
+def test_cli_replay_and_report_of_a_vehicle(tmp_path, capsys):
+    assert main(["replay", str(BAG), "--vehicle", str(VEHICLE), "-o", str(tmp_path / "out"), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["vehicle"] == "4x4 example" and 0.7 < s["eta_n_mean"] < 0.76
+    with BagReader(tmp_path / "out", {"vehicle/eta_n": None, "rear_right/traction/state": None}) as reader:
+        topics = [topic for topic, *_ in reader.decoded()]
+    assert topics.count("vehicle/eta_n") == s["windows"] and topics.count("rear_right/traction/state") == s["wheels"]["rear_right"]["windows"]
+    assert main(["report", str(BAG), "--vehicle", str(VEHICLE), "-o", str(tmp_path / "v.html")]) == 0
+    page = (tmp_path / "v.html").read_text()
+    assert page.count('<tr data-wheel="') == 4 and 'data-plot="eta"' in page and "vehicle η_n, mean" in page
+
+
+# ------------------------------------------------------------------------------- live
+@pytest.fixture(scope="module")
+def short_vehicle_bag(tmp_path_factory):
+    """The sample vehicle for 16 s: live replays run at the bag's own rate (the composed vehicle
+    graph's 11 nodes keep up with two 250 Hz rangers at 1×, not at 2×, on two cores)."""
+    from dataclasses import replace
+
+    from roughtrac_ros.bag.samples import VEHICLE_RUN, write_vehicle_run
+
+    return write_vehicle_run(replace(VEHICLE_RUN, name="short_vehicle", duration=16.0), tmp_path_factory.mktemp("vbags"))
+
+
+def _live(bag, processes: bool):
+    from ros_helpers import Graph, Probe
+    from std_msgs.msg import Float64MultiArray
+
+    from roughtrac_ros.nodes.common import FRAME_QOS
+
+    run = subprocess.Popen(CLI + ["run", "--vehicle", str(VEHICLE), "--quiet", *(["--processes"] if processes else []),
+                                  "--ros-args", "-p", "use_sim_time:=true"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    graph = Graph()
+    try:
+        probe = Probe(graph.context)
+        probe.listen(Float64MultiArray, "vehicle/state", FRAME_QOS)
+        graph.nodes.append(probe)
+        graph.executor.add_node(probe)
+        replay = subprocess.Popen(CLI + ["replay", str(bag), "--live", "--wait", "30"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        graph.spin_until(lambda: replay.poll() is not None, 90.0)
+        graph.spin_for(1.5)
+        assert replay.returncode == 0, replay.stderr.read()
+        return {int(s.header["sequence"]): s for s in (frames.decode(m, "vehicle_state") for m in probe.received["vehicle/state"])}
+    finally:
+        graph.close()
+        run.send_signal(2)
+        try:
+            run.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            run.kill()
+        assert run.returncode == 0, run.stderr.read()
+
+
+@pytest.mark.parametrize("processes", [False, True], ids=["one process", "a process per node"])
+def test_live_vehicle_replay_gives_the_offline_vehicle_eta_n(short_vehicle_bag, processes):
+    pytest.importorskip("rclpy")
+    offline = replay_vehicle(short_vehicle_bag, None, defaults(), load_vehicle(VEHICLE))
+    want = {int(state.header["sequence"]): state for _, state, _ in offline.vehicle}
+    live = _live(short_vehicle_bag, processes)
+    assert len(want) >= 5 and len(live) >= len(want) - 1 and set(live) <= set(want)
+    for seq, state in live.items():
+        # Each tick combines every wheel's state as it was VEHICLE_LAG before it: DDS delivery
+        # order across eleven nodes (or processes) cannot change the answer.
+        assert state.values == want[seq].values and state.stamp == want[seq].stamp, seq
