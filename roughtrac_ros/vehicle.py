@@ -206,7 +206,12 @@ class VehicleStage:
     clock, at multiples of the period), each driven wheel's latest state stamped VEHICLE_LAG
     before the tick, combined into the vehicle's. A wheel whose latest state is older than
     ``max_age`` [s] (a ranger gap, a refused slip) leaves the tick without a vehicle state: a
-    figure is never made of some wheels' present and another's past."""
+    figure is never made of some wheels' present and another's past.
+
+    A tick is settled, and only then computed, once every wheel has a state stamped after it
+    (each wheel's states arrive in order, so none that belongs to the tick can still come) or
+    ``max_age`` after the tick: however late DDS delivers a wheel's state, live and offline
+    combine the same states."""
 
     def __init__(self, wheels: tuple[str, ...], rate: float = 1.0, max_age: float = 5.0) -> None:
         if not wheels:
@@ -215,6 +220,7 @@ class VehicleStage:
         self.rate, self.max_age = float(rate), float(max_age)
         self.states: dict[str, collections.deque[tuple[float, Frame]]] = {w: collections.deque(maxlen=64) for w in self.wheels}
         self.ticker = Ticker()
+        self.pending: collections.deque[float] = collections.deque(maxlen=1000)  # ticks not yet settled
         self.skipped = 0  # ticks without a fresh state of every wheel
         self.last: tuple[Frame, Frame] | None = None
 
@@ -232,9 +238,19 @@ class VehicleStage:
             history.clear()  # the clock jumped back (a looped replay)
         history.append((stamp, state))
 
-    def ticks_until(self, now: float) -> list[float]:
-        """The ticks [s] due by ``now`` that have not run yet."""
-        return self.ticker.due(now, 1.0 / self.rate)
+    def due(self, now: float) -> list[tuple[str, Frame]]:
+        """The vehicle frames of the ticks settled by ``now`` [s] (see the class)."""
+        ticks = self.ticker.due(now, 1.0 / self.rate)
+        if ticks and self.pending and ticks[0] <= self.pending[-1]:
+            self.pending.clear()  # the clock jumped back (a looped replay)
+        self.pending.extend(ticks)
+        out: list[tuple[str, Frame]] = []
+        while self.pending and (now >= self.pending[0] + self.max_age or self._settled(self.pending[0] - VEHICLE_LAG)):
+            out += self.vehicle_frames(self.pending.popleft())
+        return out
+
+    def _settled(self, at: float) -> bool:
+        return all(history and history[-1][0] > at + 1e-9 for history in self.states.values())
 
     def vehicle_frames(self, tick: float) -> list[tuple[str, Frame]]:
         """The vehicle's state and wheel table at ``tick`` [s], or nothing when a wheel has no
@@ -243,9 +259,10 @@ class VehicleStage:
         chosen = []
         for wheel in self.wheels:
             state = next((f for stamp, f in reversed(self.states[wheel]) if stamp <= at + 1e-9), None)
-            if state is None or at - (state.header["stamp_sec"] + state.header["stamp_nanosec"] * 1e-9) > self.max_age:
-                if all(self.states.values()):
-                    self.skipped += 1  # not while the rear wheels have yet to reach the first window
+            if state is None:
+                return []  # this wheel has yet to reach its first window (a rear wheel at the start)
+            if at - (state.header["stamp_sec"] + state.header["stamp_nanosec"] * 1e-9) > self.max_age:
+                self.skipped += 1
                 return []
             chosen.append(state)
         return self._frames(chosen, tick)

@@ -123,6 +123,37 @@ def test_the_vehicle_stage_ticks_on_every_wheels_latest_state_and_skips_a_silent
         stage.on_state("c", state)
 
 
+def test_a_vehicle_tick_waits_for_every_wheels_late_state(offline):
+    """A tick is computed once each wheel has moved past it, so a state that DDS delivers after
+    the tick (another process, a loaded machine) is still the one combined, as offline."""
+    state = offline.wheels["front_left"].estimates[0].state
+    t0 = math.ceil(state.header["stamp_sec"]) + 10.0
+
+    def at(seconds, eta_n):
+        ns = round((t0 + seconds) * 1e9)
+        return frames.Frame("traction_state", state.header | {"stamp_sec": float(ns // 1_000_000_000),
+                                                              "stamp_nanosec": float(ns % 1_000_000_000)},
+                            values=state.values | {"eta_n": eta_n})
+
+    stage = VehicleStage(("a", "b"), rate=1.0, max_age=3.0)
+    stage.on_state("a", at(-0.5, 0.5))
+    stage.on_state("b", at(-0.5, 0.5))
+    assert stage.due(t0) == []  # the first tick, t0: neither wheel has a state after it yet
+    stage.on_state("a", at(-0.2, 0.7))
+    stage.on_state("a", at(0.4, 0.9))
+    assert stage.due(t0 + 0.5) == []  # b's state of t0 − 0.2 is late: the tick waits for it
+    stage.on_state("b", at(-0.2, 0.7))
+    assert stage.due(t0 + 0.6) == []  # still nothing from b after the tick
+    stage.on_state("b", at(0.4, 0.9))
+    (_, vehicle), (_, table) = stage.due(t0 + 0.7)
+    assert vehicle.stamp == (int(t0), 0) and list(table.column("eta_n")) == [0.7, 0.7]
+    # A wheel that falls silent: the tick settles max_age after it, with what there is.
+    stage.on_state("a", at(1.4, 0.8))
+    assert stage.due(t0 + 3.5) == []
+    (_, vehicle), (_, table) = stage.due(t0 + 4.0)
+    assert vehicle.stamp == (int(t0) + 1, 0) and list(table.column("eta_n")) == [0.9, 0.9]
+
+
 # ------------------------------------------------------------------------- the sample bag
 def test_the_four_wheel_bag_gives_each_wheel_and_the_vehicle(offline):
     s = offline.summary()

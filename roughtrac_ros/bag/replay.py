@@ -239,9 +239,7 @@ class VehicleChain:
 
     def feed(self, topic: str, msg: Any, now: float) -> list[tuple[str, Frame]]:
         """One input message at time ``now`` [s]; the frames it produced (the wheels' timers' first)."""
-        out: list[tuple[str, Frame]] = []
-        for tick in self.vehicle.ticks_until(now):
-            out += self.vehicle.vehicle_frames(tick)
+        out: list[tuple[str, Frame]] = self.vehicle.due(now)
         for chain in self.wheels.values():
             out += chain.due(now)
         kind = topic.rsplit("/", 1)[-1]
@@ -269,7 +267,7 @@ class VehicleChain:
         for t, frame in out:
             if t.endswith("/traction/state"):
                 self.vehicle.on_state(t.split("/", 1)[0], frame)
-        return out
+        return out + self.vehicle.due(now)
 
     @property
     def all_rejected(self) -> Counter:

@@ -61,12 +61,12 @@ class VehicleEfficiencyLogic(NodeLogic):
 
     def _on_state(self, wheel: str, msg: Float64MultiArray) -> None:
         self.stage.on_state(wheel, frames.decode(msg, "traction_state"))
+        self._on_tick()  # a late state may settle a tick that is due
 
     def _on_tick(self) -> None:
         if not self.active:
             return
-        for tick in self.stage.ticks_until(self.now()):
-            self._publish(self.stage.vehicle_frames(tick))
+        self._publish(self.stage.due(self.now()))
 
     def _publish(self, produced: list[tuple[str, frames.Frame]]) -> None:
         for name, frame in produced:
