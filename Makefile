@@ -12,7 +12,7 @@ setup: $(STAMP)
 
 $(STAMP): setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[ros,bags,security,test]'
+	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[ros,bags,security,fleet,test]'
 	touch $@
 
 # The node graph (four nodes, one process) drives over the bundled class-D sample road and
@@ -26,7 +26,7 @@ run: $(STAMP)
 test: $(STAMP)
 	@command -v chromium >/dev/null 2>&1 || (apt-get install -y -qq chromium || (apt-get update -qq && apt-get install -y -qq chromium)) >/dev/null 2>&1 \
 	  || echo "make: chromium is not available here: the report render test will be skipped"
-	$(BIN)/ruff check roughtrac_ros test benchmarks bags
+	$(BIN)/ruff check roughtrac_ros test benchmarks bags config
 	$(BIN)/mypy
 	$(BIN)/python -m pytest -q test
 

@@ -8,7 +8,7 @@
 # (a state vector has one dim: label "<field> [<unit>], …", size = number of fields)
 # A table with row_labels names its rows: dim[0]'s label is "<axis name> [<unit>]: <name>, <name>, …",
 # its axis numbers the rows 0..n-1, and its values are any finite numbers (NaN where nullable).
-format_version: 4  # 2: enveloped_psd and response_psd carry psd_y1 along; 3: the validity verdict in the header, nullable fields; 4: vehicle layouts, named rows
+format_version: 5  # 2: enveloped_psd and response_psd carry psd_y1 along; 3: the validity verdict in the header, nullable fields; 4: vehicle layouts, named rows; 5: distance in the header
 
 # A table frame holds at most this many rows (band_bins ≤ 20000, plus spectral lines); a larger
 # frame is rejected before it is decoded, so a hostile or broken publisher cannot stall a node.
@@ -20,6 +20,7 @@ header:
   - {name: stamp_sec, unit: s, doc: "source stamp of the profile window (carried unchanged to eta_n)"}
   - {name: stamp_nanosec, unit: ns, doc: "source stamp, nanoseconds part"}
   - {name: sequence, unit: "1", doc: "profile window sequence number (carried unchanged)"}
+  - {name: distance, unit: m, doc: "distance travelled at the window's end since the ranger profile began (0 for a timer source; carried unchanged)"}
   - {name: speed, unit: m/s, doc: "travel speed V the frame was computed at"}
   - {name: inflation_pressure, unit: Pa, doc: "tyre pressure the frame was computed at (0 before the enveloping filter)"}
   - {name: slip, unit: "1", doc: "wheel slip (NaN before the efficiency estimator)", nullable: true}

@@ -179,15 +179,17 @@ def add_line(grid: np.ndarray, psd: np.ndarray, line: float, variance: float) ->
     return grid, psd
 
 
-def profile_frame(info: RoadInfo, speed: float, band: FrequencyBand, stamp: tuple[int, int], sequence: int) -> Frame:
-    """Stage 1: S_y1(Ω) on Ω_k = f_k / V, with the window's stamp and sequence (eqs. 2.3, 2.6)."""
+def profile_frame(info: RoadInfo, speed: float, band: FrequencyBand, stamp: tuple[int, int], sequence: int,
+                  distance: float = 0.0) -> Frame:
+    """Stage 1: S_y1(Ω) on Ω_k = f_k / V, with the window's stamp, sequence and distance [m] (eqs. 2.3, 2.6)."""
     speed = float(positive("speed", speed, "m/s"))
     omega = band.grid() / speed
     road = info.road
     psd = np.zeros_like(omega) if isinstance(road, SmoothRoad) else road.spatial_psd(omega)
     for line, variance in info.lines:
         omega, psd = add_line(omega, psd, line, variance)
-    header = new_header(stamp_sec=stamp[0], stamp_nanosec=stamp[1], sequence=sequence, speed=speed, **info.header_fields())
+    header = new_header(stamp_sec=stamp[0], stamp_nanosec=stamp[1], sequence=sequence, speed=speed, distance=distance,
+                        **info.header_fields())
     return table_frame("profile_psd", header, omega, psd_y1=psd)
 
 

@@ -240,7 +240,7 @@ class ProfileStage:
             info = measured_road_info(window.heights, window.dx, self.config.fit_band, window.spacing)
             # The road's PSD in Ω does not depend on speed; the frame is evaluated at the speed now,
             # so a change of speed reaches η_n with the next window.
-            out.append(("profile_psd", self._frame(info, speed, when)))
+            out.append(("profile_psd", self._frame(info, speed, when, window.travelled)))
         for segment in self.iri.add(self.stream.take_grid()):
             self.iri_history.append(segment)
             header = new_header(stamp_sec=when[0], stamp_nanosec=when[1], sequence=self.iri_sequence, speed=speed)
@@ -266,8 +266,8 @@ class ProfileStage:
             info = measured_road_info(heights[idx], dx, cfg.fit_band)
         return self._frame(info, speed, stamp)
 
-    def _frame(self, info: RoadInfo, speed: float, stamp: tuple[int, int]) -> Frame:
-        frame = profile_frame(info, speed, self.config.band, stamp, self.sequence)
+    def _frame(self, info: RoadInfo, speed: float, stamp: tuple[int, int], distance: float = 0.0) -> Frame:
+        frame = profile_frame(info, speed, self.config.band, stamp, self.sequence, distance)
         self.info = info
         self.sequence += 1
         return frame

@@ -100,7 +100,7 @@ CASES = {
     "negative PSD": lambda m: _set(m, H + 3, -1.0),
     "psd_y1 has a non-finite": lambda m: _set(m, H + 1, math.nan),
     "axis has a non-finite": lambda m: _set(m, H + 0, math.inf),
-    "header speed": lambda m: _set(m, 5, math.nan),
+    "header speed": lambda m: _set(m, frames.definitions().header.index("speed"), math.nan),
     "data has": lambda m: setattr(m, "data", m.data[:-1]) or m,
     "data_offset": lambda m: setattr(m.layout, "data_offset", 3) or m,
     "dim labels": lambda m: setattr(m.layout.dim[0], "label", "x") or m,

@@ -6,6 +6,7 @@
 * ``ros``: run, record (rclpy, imported only when they run)
 * ``keystore``: keystore create (SROS2)
 * ``tyre``: tyre fit, tyre show
+* ``fleet``: batch (and report of a batch dataset)
 
 Every bad argument or file ends in one line ``roughtrac: error: …`` and exit status 2; no
 traceback, NaN result or numpy warning reaches a user (set ROUGHTRAC_DEBUG=1 to see a traceback).
@@ -26,11 +27,11 @@ EXIT_BROKEN_PIPE = 141  # as a process ended by SIGPIPE: the reader stopped read
 
 def build_parser() -> Parser:
     """The full ``roughtrac`` argument parser."""
-    from . import bags, keystore, model, road, ros, tyre
+    from . import bags, fleet, keystore, model, road, ros, tyre
 
     parser = Parser(prog=PROG, description="Rough-terrain tractive efficiency of a pneumatic tyre (McGill thesis model).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
-    for family in (model, road, bags, ros, keystore, tyre):
+    for family in (model, road, bags, fleet, ros, keystore, tyre):
         family.register(sub)
     return parser
 

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..model.errors import RoughtracError
 from .common import add_overwrite, add_params_options, number, params_from
 from .ros import ros_command
 
@@ -81,10 +82,21 @@ def _replay_vehicle(args: argparse.Namespace, values: dict[str, Any], out: str |
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    """``roughtrac report BAG``: one self-contained HTML page."""
+    """``roughtrac report BAG``: one self-contained HTML page (of a bag, or of a batch dataset)."""
+    from ..fleet.dataset import is_dataset
+
+    target = args.out if args.out is not None else f"{Path(args.bag).resolve().name or 'bag'}-report.html"
+    if is_dataset(args.bag):
+        from ..fleet.report import write_fleet_report
+
+        if args.vehicle or args.params_file or args.param or args.tyre:
+            raise RoughtracError(f"{args.bag} is a batch dataset: its windows were computed by roughtrac batch, "
+                                 "so --vehicle and parameters do not apply to its report")
+        out = write_fleet_report(args.bag, target, by=args.by, overwrite=args.overwrite)
+        print(f"wrote {out}")
+        return 0
     from ..report import write_report
 
-    target = args.out if args.out is not None else f"{Path(args.bag).name.rstrip('/') or 'bag'}-report.html"
     out = write_report(args.bag, target, params_from(args, warn), overwrite=args.overwrite, vehicle=args.vehicle)
     print(f"wrote {out}")
     return 0
@@ -110,11 +122,13 @@ def register(sub: Any) -> None:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_replay)
 
-    p = sub.add_parser("report", help="a replay as one self-contained HTML page with plots")
-    p.add_argument("bag", help="rosbag2 bag")
+    p = sub.add_parser("report", help="a replay, or a batch dataset's fleet, as one self-contained HTML page with plots")
+    p.add_argument("bag", help="rosbag2 bag, or a dataset folder written by roughtrac batch")
     p.add_argument("-o", "--out", help="output HTML (default BAG-report.html)")
     add_overwrite(p, "report")
     add_params_options(p)
     p.add_argument("--vehicle", metavar="FILE", help="a vehicle file: the vehicle's and each wheel's η_n")
+    p.add_argument("--by", choices=("vehicle", "pressure"), default="vehicle",
+                   help="of a batch dataset: group the fleet's windows per vehicle or per tyre pressure (10 kPa bins)")
     p.set_defaults(func=cmd_report)
 

@@ -24,6 +24,7 @@ class Window:
     stamp: float
     speed: float  # mean speed over the window [m/s]
     spacing: float  # mean distance between the raw samples [m]: what the ranger really resolved
+    travelled: float = 0.0  # distance [m] at the window's end since the stream began (across restarts)
 
 
 class ProfileStream:
@@ -40,11 +41,14 @@ class ProfileStream:
             raise RoughtracError(f"window of {length:g} m at dx {dx:g} m has fewer than 64 samples")
         self.dx, self.length, self.overlap = float(dx), float(length), float(overlap)
         self.resets = 0
+        self.before = 0.0  # distance of the profiles before the current one [m]
+        self._x: list[float] = []
         self._clear()
 
     def _clear(self) -> None:
+        self.before += self._x[-1] if self._x else 0.0
         self._t: list[float] = []
-        self._x: list[float] = []
+        self._x = []
         self._h: list[float] = []
         self._v: list[float] = []
         self._next_end = self.length
@@ -100,7 +104,8 @@ class ProfileStream:
         heights = np.interp(grid, x, np.asarray(self._h))
         inside = x >= start
         spacing = float(np.mean(np.diff(x[inside]))) if np.count_nonzero(inside) > 1 else self.dx
-        window = Window(heights=heights, dx=self.dx, stamp=self._t[-1], speed=float(np.mean(self._v)), spacing=spacing)
+        window = Window(heights=heights, dx=self.dx, stamp=self._t[-1], speed=float(np.mean(self._v)), spacing=spacing,
+                        travelled=self.before + end)
         self._next_end = end + self.length * (1.0 - self.overlap)
         keep = int(np.searchsorted(x, self._next_end - self.length)) - 1  # keep one sample before the next start
         if keep > 0:

@@ -51,7 +51,7 @@ def generate(seed: int = SEED) -> dict[str, str]:
         k = float(tyre.stiffness_law(p))
         zeta = float(tyre.damping_law(p))
         c = 2.0 * zeta * np.sqrt(k * DROP_MASS)
-        sol = solve_ivp(lambda _t, y: [y[1], -(c * y[1] + k * y[0]) / DROP_MASS], (0.0, t[-1]), [0.02, 0.0], t_eval=t,
+        sol = solve_ivp(lambda _t, y, c=c, k=k: [y[1], -(c * y[1] + k * y[0]) / DROP_MASS], (0.0, t[-1]), [0.02, 0.0], t_eval=t,
                         rtol=1e-10, atol=1e-13)
         rest = 0.150  # the transducer's reading at rest, m
         for ti, zi in zip(t, sol.y[0] + rest + rng.normal(0.0, 1e-4, t.size)):

@@ -1,0 +1,54 @@
+"""``roughtrac batch``: a fleet's bags into one Parquet dataset, on Dask (fleet/batch.py)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+from ..model.errors import RoughtracError
+from .common import add_params_options, number, params_from
+
+
+def cmd_batch(args: argparse.Namespace) -> int:
+    """``roughtrac batch BAG_OR_DIR… -o OUT``."""
+    from .bags import warn
+
+    try:
+        from ..fleet.batch import Progress, find_bags, run_batch
+    except ImportError as exc:  # pragma: no cover - the fleet extra missing
+        raise RoughtracError(f"roughtrac batch needs the fleet extra (pip install 'roughtrac_ros[fleet]'): {exc.name} is missing") from None
+    values = params_from(args, warn)
+    total = len(find_bags(args.paths))
+    progress = Progress(total, enabled=False if args.no_progress or args.json else None)
+    outcomes = run_batch(args.paths, args.out, values, scheduler=args.scheduler, workers=int(args.workers) if args.workers else None,
+                         vehicle_file=args.vehicle, force=args.force, reports=args.reports, progress=progress)
+    counts = {status: sum(o["status"] == status for o in outcomes) for status in ("ok", "skipped", "failed")}
+    summary = {"out": args.out, "bags": len(outcomes), **counts, "windows": sum(o["windows"] for o in outcomes),
+               "messages": sum(o["messages"] for o in outcomes),
+               "failures": [{"bag": o["bag"], "error": o["error"]} for o in outcomes if o["status"] == "failed"]}
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"{args.out}: {len(outcomes)} bags, {counts['ok']} replayed, {counts['skipped']} already done, "
+              f"{counts['failed']} failed; {summary['windows']} windows from {summary['messages']} messages")
+        for f in summary["failures"]:
+            print(f"  failed: {f['bag']}: {f['error']}")
+    return 1 if counts["failed"] else 0  # the others are complete; the failures table says why
+
+
+def register(sub: Any) -> None:
+    """Add ``roughtrac batch``."""
+    p = sub.add_parser("batch", help="replay every bag of some folders into one Parquet dataset (Dask, local or a cluster)")
+    p.add_argument("paths", nargs="+", metavar="BAG_OR_DIR", help="bags, or folders searched for bags")
+    p.add_argument("-o", "--out", required=True, help="the dataset folder (new, empty, or an earlier batch's)")
+    add_params_options(p)
+    p.add_argument("--vehicle", metavar="FILE", help="replay each bag as this vehicle's graph (a row per wheel and window)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://HOST:PORT); default: a local cluster")
+    p.add_argument("--workers", type=number("--workers", 1, 1024), default=None,
+                   help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--force", action="store_true", help="replay bags already in the dataset too")
+    p.add_argument("--reports", action="store_true", help="write each bag's HTML report into OUT/reports/")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print the outcome as one JSON object")
+    p.set_defaults(func=cmd_batch)

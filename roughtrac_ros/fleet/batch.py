@@ -1,0 +1,201 @@
+"""``roughtrac batch``: every bag of some paths replayed into one dataset, on Dask distributed.
+
+Each bag is one task: ``process_bag`` replays it by path on a worker and writes its rows there
+(so the workers need the bags and the output folder at the same paths: a shared filesystem), and
+returns a few numbers. What goes to a worker is a module-level function and plain arguments
+(paths, a parameter dict), which a worker on another host rebuilds from its own installation.
+A bad bag is a failure row with its one-line reason; a worker that dies has its tasks run again
+by the scheduler (Dask's allowed-failures); a bag done with the same files and parameters is
+skipped unless ``force``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, TextIO
+
+from ..model.errors import RoughtracError
+from . import dataset
+
+BAG_SUFFIXES = (".mcap", ".db3")
+
+
+def find_bags(paths: list[str]) -> list[Path]:
+    """The bags in ``paths``: bag folders (metadata.yaml), lone .mcap/.db3 files, and those found
+    under any other folder, in a stable order."""
+    found: list[Path] = []
+    for text in paths:
+        path = Path(text)
+        if not path.exists():
+            raise RoughtracError(f"{path}: no such file or folder")
+        if path.is_file() or (path / "metadata.yaml").is_file():
+            found.append(path)
+            continue
+        for root, dirs, files in os.walk(path):
+            here = Path(root)
+            if "metadata.yaml" in files:
+                found.append(here)
+                dirs[:] = []  # a bag's own files are not bags
+                continue
+            dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+            found += [here / f for f in sorted(files) if f.endswith(BAG_SUFFIXES)]
+    unique = sorted({p.resolve(): p for p in found}.values(), key=lambda p: str(p))
+    if not unique:
+        raise RoughtracError(f"no bags under {', '.join(paths)} (folders with metadata.yaml, or .mcap/.db3 files)")
+    return unique
+
+
+def vehicle_of(bag: Path, inputs: list[Path]) -> str:
+    """The vehicle a bag belongs to: the first folder below the input that holds it (fleets keep
+    a folder per vehicle), else the bag's own parent folder's name."""
+    resolved = bag.resolve()
+    for base in inputs:
+        try:
+            rel = resolved.relative_to(base.resolve())
+        except ValueError:
+            continue
+        if len(rel.parts) > 1:
+            return rel.parts[0]
+    return resolved.parent.name
+
+
+def process_bag(bag: str, out: str, values: dict[str, Any], vehicle: str, vehicle_file: str | None = None,
+                force: bool = False, reports: bool = False) -> dict[str, Any]:
+    """One task: replay ``bag`` into the dataset ``out`` (skipped if done; as the vehicle file's graph
+    if the bag holds its ranger tracks); its outcome."""
+    from .. import __version__
+    from .rows import bag_rows, vehicle_for
+
+    root = Path(out)
+    ident = dataset.bag_id(bag)
+    start = time.perf_counter()
+    try:
+        fp = dataset.fingerprint(bag)
+        params = dataset.params_digest(values, vehicle_file)
+        if not force and dataset.done(root, ident, fp, params):
+            return {"bag": bag, "status": "skipped", "messages": 0, "seconds": 0.0, "windows": 0}
+        vehicle_file = vehicle_for(bag, vehicle_file)
+        rows, summary = bag_rows(bag, values, vehicle, vehicle_file)
+        for row in rows:
+            row["bag_id"] = ident
+        summary |= {"bag_id": ident, "fingerprint": fp, "params": params, "roughtrac": __version__}
+        if reports:
+            _report(bag, root, ident, values, vehicle_file)
+        dataset.write_table(root, "windows", ident, rows)
+        dataset.write_table(root, "bags", ident, [summary])  # last: the bag is done
+        dataset.remove(root, "failures", ident)
+        return {"bag": bag, "status": "ok", "messages": summary["messages"], "seconds": time.perf_counter() - start,
+                "windows": len(rows)}
+    except (RoughtracError, OSError, ValueError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
+    except Exception as exc:  # noqa: BLE001 - a bag that breaks us is still one failure, not a lost batch
+        reason = f"internal error: {exc.__class__.__name__}: {exc}".splitlines()[0]
+        if os.environ.get("ROUGHTRAC_DEBUG"):
+            traceback.print_exc()
+    dataset.remove(root, "bags", ident)
+    dataset.remove(root, "windows", ident)
+    dataset.write_table(root, "failures", ident, [{"bag": bag, "vehicle": vehicle, "bag_id": ident, "error": reason,
+                                                   "time": time.time()}])
+    return {"bag": bag, "status": "failed", "error": reason, "messages": 0, "seconds": time.perf_counter() - start, "windows": 0}
+
+
+def _report(bag: str, root: Path, ident: str, values: dict[str, Any], vehicle_file: str | None) -> None:
+    from ..report import write_report
+
+    (root / "reports").mkdir(exist_ok=True)
+    write_report(bag, root / "reports" / f"{ident}.html", values, overwrite=True, vehicle=vehicle_file)
+
+
+@dataclass
+class Progress:
+    """One line on a terminal: bags done, messages per second, the time left."""
+
+    total: int
+    stream: TextIO = field(default_factory=lambda: sys.stderr)
+    enabled: bool | None = None
+    done: int = 0
+    failed: int = 0
+    skipped: int = 0
+    messages: int = 0
+    start: float = field(default_factory=time.perf_counter)
+
+    def __post_init__(self) -> None:
+        if self.enabled is None:
+            self.enabled = self.stream.isatty()
+
+    def update(self, outcome: dict[str, Any]) -> None:
+        self.done += 1
+        self.failed += outcome["status"] == "failed"
+        self.skipped += outcome["status"] == "skipped"
+        self.messages += int(outcome["messages"])
+        if not self.enabled:
+            return
+        elapsed = time.perf_counter() - self.start
+        rate = self.messages / elapsed if elapsed > 0 else 0.0
+        left = elapsed / self.done * (self.total - self.done)
+        bar = "#" * int(30 * self.done / max(self.total, 1))
+        self.stream.write(f"\rbatch [{bar:<30}] {self.done}/{self.total} bags ({self.failed} failed, {self.skipped} skipped)  "
+                          f"{rate:,.0f} msg/s  ETA {left:4.0f} s ")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            self.stream.write("\n")
+
+
+def client_for(scheduler: str | None, workers: int | None) -> tuple[Any, Callable[[], None]]:
+    """A Dask client: on the cluster at ``scheduler``, or on a local cluster of worker processes
+    (one per core, one thread each: the replay holds the GIL); and how to close what we started."""
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    logging.getLogger("distributed").setLevel(logging.ERROR)
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise RoughtracError(f"no Dask scheduler at {scheduler}: {exc}") from None
+        return client, client.close
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+    client = Client(cluster)
+
+    def close() -> None:
+        client.close()
+        cluster.close()
+
+    return client, close
+
+
+def run_batch(paths: list[str], out: str, values: dict[str, Any], scheduler: str | None = None, workers: int | None = None,
+              vehicle_file: str | None = None, force: bool = False, reports: bool = False,
+              progress: Progress | None = None, task: Callable[..., dict[str, Any]] | None = None) -> list[dict[str, Any]]:
+    """Replay every bag of ``paths`` into the dataset ``out``; every bag's outcome (``task``: a
+    module-level function taking process_bag's arguments, which the workers can import)."""
+    from distributed import as_completed
+
+    bags = find_bags(paths)
+    root = dataset.prepare(out)
+    inputs = [Path(p) for p in paths]
+    vehicle = str(Path(vehicle_file).resolve()) if vehicle_file else None
+    client, close = client_for(scheduler, workers)
+    progress = progress or Progress(len(bags))
+    outcomes = []
+    try:
+        futures = [client.submit(task or process_bag, str(bag.resolve()), str(root.resolve()), values, vehicle_of(bag, inputs),
+                                 vehicle, force, reports, key=f"roughtrac-bag-{dataset.bag_id(bag)}", pure=False)
+                   for bag in bags]
+        for future in as_completed(futures):
+            outcome = future.result()
+            outcomes.append(outcome)
+            progress.update(outcome)
+    finally:
+        progress.close()
+        close()
+    return sorted(outcomes, key=lambda o: o["bag"])

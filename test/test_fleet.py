@@ -1,0 +1,332 @@
+"""roughtrac batch (issue 12): a fleet's bags into one Parquet dataset on Dask distributed, equal
+to roughtrac replay of each bag; failures, skipping, atomic files, a cluster started as separate
+processes, a worker killed mid-batch; and the fleet report of the dataset."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("pyarrow")
+pytest.importorskip("distributed")
+pytest.importorskip("rosbags")
+
+import pyarrow.parquet as pq  # noqa: E402
+
+from roughtrac_ros.bag.replay import replay_offline, replay_vehicle  # noqa: E402
+from roughtrac_ros.cli import main  # noqa: E402
+from roughtrac_ros.fleet import batch, dataset  # noqa: E402
+from roughtrac_ros.fleet.report import render_fleet  # noqa: E402
+from roughtrac_ros.model.errors import RoughtracError  # noqa: E402
+from roughtrac_ros.parameters import defaults  # noqa: E402
+from roughtrac_ros.vehicle import load_vehicle  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+BAGS = ROOT / "bags"
+VEHICLE = ROOT / "config" / "vehicle.yaml"
+HERE = Path(__file__).resolve().parent
+# Two vehicles' folders, as a fleet keeps them: one single-wheel vehicle, one 4×4.
+FLEET = {"tractor": ["rough1_34kPa_3mps", "sine_310kPa_3mps"], "truck": ["four_wheel_classC"]}
+
+
+def _fleet(root: Path) -> Path:
+    for vehicle, names in FLEET.items():
+        (root / vehicle).mkdir(parents=True)
+        for name in names:
+            shutil.copytree(BAGS / name, root / vehicle / name)
+    return root
+
+
+def _broken(path: Path) -> Path:
+    """A bag whose storage is not a bag: one line of failure, never a lost batch."""
+    shutil.copytree(BAGS / "rough2_138kPa_2mps", path)
+    for f in path.glob("*.mcap"):
+        f.write_bytes(b"\x89MCAP0\r\n" + os.urandom(2000))
+    return path
+
+
+@pytest.fixture(scope="module")
+def fleet(tmp_path_factory):
+    """The fleet (3 good bags, 1 broken) batched once on the default local cluster, two workers."""
+    root = _fleet(tmp_path_factory.mktemp("fleet") / "archive")
+    _broken(root / "tractor" / "broken_run")
+    out = root.parent / "dataset"
+    outcomes = batch.run_batch([str(root)], str(out), defaults(), workers=2, vehicle_file=str(VEHICLE), reports=True)
+    return root, out, outcomes
+
+
+def _rows(out: Path, bag: Path) -> list[dict]:
+    windows = dataset.read_dataset(out)["windows"].to_pylist()
+    return [r for r in windows if r["bag"] == str(bag.resolve())]
+
+
+def test_batch_windows_equal_roughtrac_replay_of_each_bag(fleet):
+    root, out, outcomes = fleet
+    status = {Path(o["bag"]).name: o["status"] for o in outcomes}
+    assert status == {"rough1_34kPa_3mps": "ok", "sine_310kPa_3mps": "ok", "four_wheel_classC": "ok", "broken_run": "failed"}
+    values = defaults()
+    for name in FLEET["tractor"]:
+        bag = root / "tractor" / name
+        want = replay_offline(bag, None, values, progress=False)
+        rows = _rows(out, bag)
+        assert len(rows) == len(want.estimates) > 5
+        for row, e in zip(rows, want.estimates):
+            s = e.state.values
+            for key in ("eta_n", "eta", "dbp_mean", "dbp_std", "slip", "torque", "speed"):
+                assert row[key] == s[key], (name, key)  # bit for bit: the same code on the same bytes
+            assert row["pressure"] == s["inflation_pressure"] and row["sequence"] == e.sequence
+            assert row["vehicle"] == "tractor" and row["wheel"] == ""
+            assert row["validity"] in ("ok", "caution", "invalid") and row["gd_n0"] > 0
+        # The measured η_n of the bag's load cell, where it has one; IRI once a segment completed.
+        assert any(not math.isnan(r["measured_eta_n"]) for r in rows)
+        assert any(not math.isnan(r["iri"]) for r in rows)
+        assert rows[-1]["distance"] > rows[0]["distance"] > 0
+    truck = root / "truck" / "four_wheel_classC"
+    v = replay_vehicle(truck, None, values, load_vehicle(VEHICLE), progress=False)
+    rows = _rows(out, truck)
+    assert {r["wheel"] for r in rows} == set(v.wheels)
+    for wheel, result in v.wheels.items():
+        mine = [r for r in rows if r["wheel"] == wheel]
+        assert [r["eta_n"] for r in mine] == [e.state.field("eta_n") for e in result.estimates]
+
+
+def test_batch_writes_a_summary_per_bag_and_a_failures_table(fleet):
+    root, out, _ = fleet
+    tables = dataset.read_dataset(out)
+    bags = {Path(b).name: row for b, row in zip(tables["bags"].column("bag").to_pylist(), tables["bags"].to_pylist())}
+    assert set(bags) == {"rough1_34kPa_3mps", "sine_310kPa_3mps", "four_wheel_classC"}
+    one = bags["rough1_34kPa_3mps"]
+    want = replay_offline(root / "tractor" / "rough1_34kPa_3mps", None, defaults(), progress=False).summary()
+    assert one["windows"] == want["windows"] and one["eta_n_mean"] == pytest.approx(want["eta_n_mean"], rel=1e-12)
+    assert one["messages"] == want["messages"] and one["road_class"] == want["road_class"]
+    assert bags["four_wheel_classC"]["wheels"] == 4
+    (failure,) = tables["failures"].to_pylist()
+    assert Path(failure["bag"]).name == "broken_run" and failure["vehicle"] == "tractor"
+    assert "\n" not in failure["error"] and "broken_run" in failure["error"] and "internal error" not in failure["error"]
+    # Any Parquet reader takes the folders as they are.
+    assert pq.read_table(out / "windows").num_rows == tables["windows"].num_rows
+
+
+def test_a_second_batch_skips_the_bags_done_unless_forced_or_changed(fleet, tmp_path):
+    root, out, _ = fleet
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "windows").glob("*.parquet")}
+    again = batch.run_batch([str(root)], str(out), defaults(), workers=1, vehicle_file=str(VEHICLE))
+    assert {Path(o["bag"]).name: o["status"] for o in again} == {
+        "rough1_34kPa_3mps": "skipped", "sine_310kPa_3mps": "skipped", "four_wheel_classC": "skipped", "broken_run": "failed"}
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "windows").glob("*.parquet")} == before
+    # Other parameters are another result: the bag is replayed, as is every bag with --force.
+    other = defaults() | {"window_length": 15.0}
+    one = root / "tractor" / "rough1_34kPa_3mps"
+    (outcome,) = batch.run_batch([str(one)], str(out), other, workers=1)
+    assert outcome["status"] == "ok"
+    (outcome,) = batch.run_batch([str(one)], str(out), other, workers=1)
+    assert outcome["status"] == "skipped"
+    (outcome,) = batch.run_batch([str(one)], str(out), other, workers=1, force=True)
+    assert outcome["status"] == "ok"
+    (outcome,) = batch.run_batch([str(one)], str(out), defaults(), workers=1)  # back as the others were
+    assert outcome["status"] == "ok"
+
+
+def test_an_interrupted_bag_leaves_no_part_of_itself(tmp_path, monkeypatch):
+    """The summary is written last, each file under a temporary name then renamed: a batch killed
+    between the two files of a bag leaves windows that no reader takes, and the bag is redone."""
+    bag = Path(shutil.copytree(BAGS / "rough1_34kPa_3mps", tmp_path / "rough1_34kPa_3mps"))
+    out = dataset.prepare(tmp_path / "ds")
+    real = dataset.write_table
+
+    def dies_on_the_summary(root, table, ident, rows):
+        if table == "bags":
+            raise KeyboardInterrupt  # the process ends here
+        return real(root, table, ident, rows)
+
+    monkeypatch.setattr(dataset, "write_table", dies_on_the_summary)
+    with pytest.raises(KeyboardInterrupt):
+        batch.process_bag(str(bag), str(out), defaults(), "v")
+    monkeypatch.setattr(dataset, "write_table", real)
+    assert list((out / "windows").glob("*.parquet")) and not list((out / "bags").glob("*.parquet"))
+    assert dataset.read_dataset(out)["windows"].num_rows == 0
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+    assert batch.process_bag(str(bag), str(out), defaults(), "v")["status"] == "ok"  # not "skipped"
+    assert dataset.read_dataset(out)["windows"].num_rows > 5
+
+
+def test_a_write_that_fails_leaves_the_earlier_file_whole(tmp_path, monkeypatch):
+    import pyarrow.parquet as real_pq
+
+    root = dataset.prepare(tmp_path / "ds")
+    dataset.write_table(root, "bags", "x", [{"bag": "x", "windows": 3}])
+
+    def half_written(table, where, **kw):
+        Path(where).write_bytes(b"PAR1 half")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(real_pq, "write_table", half_written)
+    with pytest.raises(OSError):
+        dataset.write_table(root, "bags", "x", [{"bag": "x", "windows": 4}])
+    monkeypatch.undo()
+    assert pq.read_table(root / "bags" / "x.parquet").to_pylist() == [{"bag": "x", "windows": 3}]
+    assert sorted(p.name for p in (root / "bags").iterdir()) == ["x.parquet"]
+
+
+def test_the_output_is_a_new_folder_or_an_earlier_batch(tmp_path):
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "keep.md").write_text("mine")
+    with pytest.raises(RoughtracError, match="not a roughtrac batch dataset"):
+        dataset.prepare(tmp_path / "docs")
+    assert (tmp_path / "docs" / "keep.md").read_text() == "mine"
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(RoughtracError, match="not a folder"):
+        dataset.prepare(tmp_path / "file")
+    with pytest.raises(RoughtracError, match="no bags under"):
+        batch.find_bags([str(tmp_path / "docs")])
+
+
+def test_bags_are_found_as_fleets_keep_them(tmp_path):
+    root = _fleet(tmp_path / "archive")
+    (root / "truck" / "loose.mcap").write_bytes(b"")
+    (root / ".hidden").mkdir()
+    shutil.copytree(BAGS / "sine_34kPa_3mps", root / ".hidden" / "sine_34kPa_3mps")
+    found = batch.find_bags([str(root), str(root / "tractor" / "sine_310kPa_3mps")])
+    assert [p.relative_to(root).as_posix() for p in found] == [
+        "tractor/rough1_34kPa_3mps", "tractor/sine_310kPa_3mps", "truck/four_wheel_classC", "truck/loose.mcap"]
+    assert [batch.vehicle_of(p, [root]) for p in found] == ["tractor", "tractor", "truck", "truck"]
+
+
+def test_the_progress_bar_shows_bags_messages_per_second_and_eta():
+    stream = io.StringIO()
+    bar = batch.Progress(4, stream=stream, enabled=True)
+    bar.update({"status": "ok", "messages": 16000})
+    bar.update({"status": "failed", "messages": 0})
+    bar.close()
+    last = stream.getvalue().strip().split("\r")[-1]
+    assert "2/4 bags (1 failed, 0 skipped)" in last and "msg/s" in last and "ETA" in last
+    quiet = io.StringIO()
+    batch.Progress(4, stream=quiet, enabled=False).update({"status": "ok", "messages": 1})
+    assert quiet.getvalue() == ""
+
+
+def test_cli_batch_exit_status_and_json(fleet, tmp_path, capsys):
+    root, _, _ = fleet
+    out = tmp_path / "ds"
+    code = main(["batch", str(root / "tractor"), "-o", str(out), "--workers", "1", "--json", "-p", "speed:=3"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 1  # one bag failed: the others are complete, the failures table says why
+    assert summary["ok"] == 2 and summary["failed"] == 1 and summary["failures"][0]["bag"].endswith("broken_run")
+    assert main(["batch", str(root / "truck"), "-o", str(out), "--workers", "1", "--vehicle", str(VEHICLE)]) == 0
+    assert "1 replayed" in capsys.readouterr().out
+    assert main(["batch", str(root), "-o", str(ROOT / "docs")]) == 2
+    assert "not a roughtrac batch dataset" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------- a cluster of separate processes
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Cluster:
+    """`dask scheduler` and `dask worker` processes on localhost, as an operator starts them."""
+
+    def __init__(self, tmp: Path, workers: int = 2) -> None:
+        self.tmp, self.port = tmp, _free_port()
+        self.address = f"tcp://127.0.0.1:{self.port}"
+        bindir = Path(sys.executable).parent
+        self.marker = tmp / "killed-once"  # for fleet_tasks.dies_once
+        env = os.environ | {"PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]),
+                            "ROUGHTRAC_TEST_KILL_MARKER": str(self.marker)}
+        self.procs = [subprocess.Popen([str(bindir / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(self.port),
+                                        "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=open(tmp / "scheduler.log", "w"), env=env)]
+        for k in range(workers):
+            self.procs.append(subprocess.Popen(
+                [str(bindir / "dask"), "worker", self.address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard",
+                 "--name", f"w{k}", "--local-directory", str(tmp / f"w{k}")],
+                stdout=subprocess.DEVNULL, stderr=open(tmp / f"worker{k}.log", "w"), env=env))
+        from distributed import Client
+
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                with Client(self.address, timeout="5s") as client:
+                    client.wait_for_workers(workers, timeout=60)
+                break
+            except (OSError, TimeoutError):
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.5)
+
+    def close(self) -> None:
+        for p in reversed(self.procs):
+            p.terminate()
+        for p in self.procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    c = Cluster(tmp_path_factory.mktemp("dask"))
+    yield c
+    c.close()
+
+
+def test_a_batch_on_a_dask_scheduler_and_two_worker_processes(cluster, fleet, tmp_path):
+    root, local, _ = fleet
+    out = tmp_path / "ds"
+    run = subprocess.run([sys.executable, "-m", "roughtrac_ros.cli", "batch", str(root), "-o", str(out), "--scheduler",
+                          cluster.address, "--vehicle", str(VEHICLE), "--json"], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 1, run.stderr  # the broken bag
+    summary = json.loads(run.stdout)
+    assert summary["ok"] == 3 and summary["failed"] == 1
+    got = dataset.read_dataset(out)["windows"].sort_by([("bag", "ascending"), ("wheel", "ascending"), ("sequence", "ascending")])
+    want = dataset.read_dataset(local)["windows"].sort_by([("bag", "ascending"), ("wheel", "ascending"), ("sequence", "ascending")])
+    assert got.num_rows == want.num_rows > 50
+    for name in ("bag", "wheel", "sequence", "eta_n", "dbp_std", "validity", "iso_class"):
+        assert got.column(name).to_pylist() == want.column(name).to_pylist(), name
+
+
+def test_a_worker_killed_mid_batch_has_its_bags_retried(cluster, fleet, tmp_path):
+    """The first task to start kills its worker process outright (os._exit) once; the scheduler
+    gives that bag to a worker again and the batch completes with every bag."""
+    root, _, _ = fleet
+    out = tmp_path / "ds"
+    from fleet_tasks import dies_once
+
+    outcomes = batch.run_batch([str(root / "tractor"), str(root / "truck")], str(out), defaults(),
+                               scheduler=cluster.address, vehicle_file=str(VEHICLE), task=dies_once)
+    assert cluster.marker.exists()  # a worker did die, in the middle of that bag
+    assert {Path(o["bag"]).name: o["status"] for o in outcomes} == {
+        "rough1_34kPa_3mps": "ok", "sine_310kPa_3mps": "ok", "four_wheel_classC": "ok", "broken_run": "failed"}
+    assert dataset.read_dataset(out)["bags"].num_rows == 3
+
+
+# ------------------------------------------------------------------------- the fleet report
+def test_the_fleet_report_of_a_dataset(fleet, tmp_path, capsys):
+    root, out, _ = fleet
+    page = render_fleet(out, "vehicle", tmp_path / "fleet.html")
+    assert page.count('src="data:image/png;base64,') == 2
+    assert "η_n against ISO class, per vehicle" in page and "η_n against IRI, per vehicle" in page
+    assert "<td>tractor</td>" in page and "<td>truck</td>" in page
+    assert "broken_run" in page  # the failed bag, with its reason
+    # The worst runs link to each run's own report, written by --reports beside the dataset.
+    assert page.count('">report</a>') == 3
+    for href in __import__("re").findall(r'href="([^"]+)">report</a>', page):
+        assert (tmp_path / href).resolve().is_file()
+    by_pressure = render_fleet(out, "pressure")
+    assert "<td>140 kPa</td>" in by_pressure and "<td>210 kPa</td>" in by_pressure
+    assert main(["report", str(out), "-o", str(tmp_path / "f.html"), "--by", "pressure"]) == 0
+    assert (tmp_path / "f.html").read_text().startswith("<!DOCTYPE html>")
+    assert main(["report", str(out), "--vehicle", str(VEHICLE), "-o", str(tmp_path / "g.html")]) == 2
+    assert "batch dataset" in capsys.readouterr().err
