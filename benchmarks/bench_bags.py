@@ -1,21 +1,36 @@
-"""Offline replay throughput against the bare rosbags read-and-deserialise of the same bags, and
-against real time, in the same run on this machine (``make bench``)."""
+"""Bags at the speed of the disk (``make bench``), every figure against a baseline measured in
+the same run on this machine:
+
+* offline replay throughput against the bare rosbags read-and-deserialise of the same bags, and
+  the real-time factor on one core;
+* ``roughtrac batch`` throughput with one and with two Dask workers;
+* the peak memory of a worker replaying a bag 100 × a sample's length (made from the sample);
+* start-up of whole processes (``--help``, ``predict``, a one-bag replay) and of a node, against
+  ``python -c pass``.
+"""
 
 from __future__ import annotations
 
+import os
+import shutil
 import statistics
+import struct
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
-from roughtrac_ros.bag.io import INPUT_TYPES, BagReader
+from roughtrac_ros.bag.io import INPUT_TYPES, BagReader, BagWriter
 from roughtrac_ros.bag.replay import Chain, replay_offline
 from roughtrac_ros.bag.samples import RUNS
 from roughtrac_ros.parameters import defaults
 
-BAGS = [Path(__file__).resolve().parents[1] / "bags" / run.name for run in RUNS]
+ROOT = Path(__file__).resolve().parents[1]
+BAGS = [ROOT / "bags" / run.name for run in RUNS]
 TOPICS = {t: INPUT_TYPES[t] for t in Chain.TOPICS}  # the topics the graph consumes, on both sides
 REPEATS = 3
+LONG = 100  # × the sample's length
 
 
 def bare() -> int:
@@ -28,10 +43,9 @@ def bare() -> int:
     return count
 
 
-def ours() -> tuple[int, float]:
-    """The offline replay, output bag included."""
+def ours(out: Path | None) -> tuple[int, float]:
+    """The offline replay (with its output bag unless ``out`` is None)."""
     count, seconds = 0, 0.0
-    out = Path("/tmp") / "roughtrac-bench-replay"
     for bag in BAGS:
         result = replay_offline(bag, out, defaults(), progress=False, overwrite=True)
         count += result.messages
@@ -39,30 +53,173 @@ def ours() -> tuple[int, float]:
     return count, seconds
 
 
-def timed(fn) -> tuple[float, object]:
+def timed(fn, *args) -> tuple[float, object]:
     start = time.perf_counter()
-    value = fn()
+    value = fn(*args)
     return time.perf_counter() - start, value
 
 
-def main() -> int:
+def verdict(ok: bool) -> str:
+    return "met" if ok else "MISSED"
+
+
+def replay_speed(tmp: Path) -> None:
+    out = tmp / "replay-out"
     bare()
-    ours()  # warm-up: rosbags builds its message classes and (de)serialisers on first use
-    bare_t, ours_t = [], []
+    ours(out)  # warm-up: rosbags builds its message classes and (de)serialisers on first use
+    bare_t, out_t, none_t = [], [], []
     for _ in range(REPEATS):
         t, n_bare = timed(bare)
         bare_t.append(t)
-        t, (n_ours, bag_seconds) = timed(ours)
-        ours_t.append(t)
-    tb, to = statistics.median(bare_t), statistics.median(ours_t)
-    rate_bare, rate_ours = n_bare / tb, n_ours / to
-    print(f"roughtrac bag benchmark: {len(BAGS)} sample bags, {n_ours} messages, {bag_seconds:.0f} s of driving "
-          f"(median of {REPEATS}; this machine, this run)")
-    print(f"  bare rosbags read + deserialise : {rate_bare:10,.0f} msg/s")
-    print(f"  roughtrac replay (offline, MCAP) : {rate_ours:10,.0f} msg/s  = {rate_ours / rate_bare:.2f}× bare "
-          f"(aim ≥ 0.5×: {'met' if rate_ours >= 0.5 * rate_bare else 'MISSED'})")
-    factor = bag_seconds / to
-    print(f"  real-time factor                 : {factor:10,.0f}×  (aim ≥ 200×: {'met' if factor >= 200 else 'MISSED'})")
+        t, (n_ours, bag_seconds) = timed(ours, out)
+        out_t.append(t)
+        t, _ = timed(ours, None)
+        none_t.append(t)
+    tb, to, tn = statistics.median(bare_t), statistics.median(out_t), statistics.median(none_t)
+    rate_bare, rate_ours, rate_none = n_bare / tb, n_ours / to, n_ours / tn
+    print(f"replay: {len(BAGS)} sample bags, {n_ours} messages, {bag_seconds:.0f} s of driving, one core "
+          f"(median of {REPEATS})")
+    print(f"  bare rosbags read + deserialise   : {rate_bare:10,.0f} msg/s = {bag_seconds / tb:6,.0f}× real time")
+    print(f"  replay, output bag written        : {rate_ours:10,.0f} msg/s = {bag_seconds / to:6,.0f}× real time "
+          f"= {rate_ours / rate_bare:.2f}× bare")
+    print(f"  replay, summary only (--no-output): {rate_none:10,.0f} msg/s = {bag_seconds / tn:6,.0f}× real time "
+          f"= {rate_none / rate_bare:.2f}× bare  (aim ≥ 1000× real time per core: {verdict(bag_seconds / tn >= 1000)})")
+
+
+def _copies(tmp: Path, n: int) -> Path:
+    """``n`` copies of the sample bags (a fleet of n vehicles' folders)."""
+    root = tmp / "fleet"
+    for k in range(n):
+        for bag in BAGS:
+            shutil.copytree(bag, root / f"vehicle{k}" / bag.name)
+    return root
+
+
+def batch_scaling(tmp: Path) -> None:
+    from distributed import LocalCluster
+
+    from roughtrac_ros.fleet.batch import run_batch
+
+    fleet = _copies(tmp, 4)
+    rates = {}
+    for workers in (1, 2):
+        # The cluster's start is not the batch's work: it is started before the clock.
+        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+            run_batch([str(fleet / "vehicle0")], str(tmp / f"warm{workers}"), defaults(), scheduler=cluster.scheduler_address)
+            t, outcomes = timed(run_batch, [str(fleet)], str(tmp / f"batch{workers}"), defaults(), cluster.scheduler_address)
+        assert all(o["status"] == "ok" for o in outcomes), outcomes
+        rates[workers] = (len(outcomes) / t, sum(o["messages"] for o in outcomes) / t)
+    print(f"batch: {len(outcomes)} bags ({len(BAGS)} samples × 4 vehicles) on a local Dask cluster")
+    for workers, (bags, msgs) in rates.items():
+        print(f"  {workers} worker{'s' if workers > 1 else ' '}                         : {bags:6.2f} bags/s, {msgs:10,.0f} msg/s")
+    gain = rates[2][0] / rates[1][0]
+    print(f"  2 workers against 1               : {gain:6.2f}×  (aim ≥ 1.6× on {os.cpu_count()} cores: {verdict(gain >= 1.6)})")
+
+
+def long_bag(sample: Path, out: Path, times: int) -> Path:
+    """``sample`` repeated ``times`` over, each copy's log times and header stamps shifted on by
+    the sample's length: one bag ``times`` as long, read and written as raw CDR."""
+    with BagReader(sample, {}) as reader:
+        span = (reader.duration_s // 1 + 1) * 1_000_000_000
+        messages = [(con.topic, con.msgtype, t, bytes(raw)) for con, t, raw in reader.raw()]
+    stamp = struct.Struct("<i")  # std_msgs/Header.stamp.sec, after the 4-byte CDR encapsulation header
+    with BagWriter(out, "mcap", overwrite=True, compress=True) as writer:
+        for k in range(times):
+            shift = int(k * span)
+            for topic, msgtype, t, raw in messages:
+                data = bytearray(raw)
+                stamp.pack_into(data, 4, stamp.unpack_from(data, 4)[0] + shift // 1_000_000_000)
+                writer.write_raw(topic, msgtype, t + shift, bytes(data))
+    return out
+
+
+def worker_memory(tmp: Path) -> None:
+    from distributed import LocalCluster
+
+    from roughtrac_ros.fleet.batch import run_batch
+
+    sample = ROOT / "bags" / "rough1_310kPa_3mps"
+    t, bag = timed(long_bag, sample, tmp / "long" / "rough1_x100", LONG)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        (short,) = run_batch([str(sample)], str(tmp / "mem-short"), defaults(), scheduler=cluster.scheduler_address)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        took, (long_,) = timed(run_batch, [str(bag)], str(tmp / "mem-long"), defaults(), cluster.scheduler_address)
+    assert long_["status"] == "ok", long_
+    print(f"worker memory: a bag {LONG} × {sample.name} ({long_['messages']:,} messages, made in {t:.0f} s, "
+          f"replayed in {took:.0f} s)")
+    print(f"  peak worker RSS, the sample       : {short['peak_rss_mb']:6.0f} MB")
+    print(f"  peak worker RSS, {LONG} × the sample  : {long_['peak_rss_mb']:6.0f} MB  "
+          f"(aim ≤ 300 MB: {verdict(long_['peak_rss_mb'] <= 300)})")
+
+
+def _wall(cmd: list[str], repeats: int = 5, env: dict[str, str] | None = None) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def startup(tmp: Path) -> None:
+    py = sys.executable
+    cli = [py, "-m", "roughtrac_ros.cli"]
+    base = _wall([py, "-c", "pass"])
+    bag = str(ROOT / "bags" / "rough1_310kPa_3mps")
+    cases = [("roughtrac --help", cli + ["--help"], 0.3), ("roughtrac predict", cli + ["predict"], 0.6),
+             ("roughtrac replay (one bag)", cli + ["replay", bag, "--no-output", "--no-progress"], 0.8)]
+    print(f"start-up: whole processes, median of 5; python -c pass = {base:.3f} s")
+    for name, cmd, aim in cases:
+        t = _wall(cmd)
+        print(f"  {name:<32}: {t:6.3f} s = python + {t - base:.3f} s  (aim < {aim} s: {verdict(t < aim)})")
+    node = node_startup()
+    if node is not None:
+        print(f"  a node, spawn to its publisher seen: {node:6.3f} s = python + {node - base:.3f} s")
+
+
+def node_startup() -> float | None:
+    """Median time from spawning the efficiency estimator to its publishers in the ROS graph."""
+    try:
+        import rclpy
+        from domain_coordinator import domain_id
+    except ImportError:
+        print("  (no ROS wheels: node start-up not measured)")
+        return None
+    times = []
+    with domain_id() as domain:
+        env = os.environ | {"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+        os.environ.update(env)
+        rclpy.init()
+        probe = rclpy.create_node("startup_probe")
+        try:
+            for _ in range(5):
+                start = time.perf_counter()
+                proc = subprocess.Popen([sys.executable, "-m", "roughtrac_ros.nodes.efficiency_estimator"], env=env,
+                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                try:
+                    while time.perf_counter() - start < 30:
+                        rclpy.spin_once(probe, timeout_sec=0.01)
+                        if probe.count_publishers("traction/state") or probe.count_publishers("/traction/state"):
+                            times.append(time.perf_counter() - start)
+                            break
+                finally:
+                    proc.terminate()
+                    proc.wait(timeout=20)
+                while probe.count_publishers("/traction/state"):
+                    rclpy.spin_once(probe, timeout_sec=0.05)
+        finally:
+            probe.destroy_node()
+            rclpy.shutdown()
+    return statistics.median(times) if times else None
+
+
+def main() -> int:
+    print("roughtrac bag benchmark (this machine, this run)")
+    with tempfile.TemporaryDirectory(prefix="roughtrac-bench-") as tmp:
+        replay_speed(Path(tmp))
+        startup(Path(tmp))
+        batch_scaling(Path(tmp))
+        worker_memory(Path(tmp))
     return 0
 
 

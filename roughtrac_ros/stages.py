@@ -241,7 +241,10 @@ class ProfileStage:
             # The road's PSD in Ω does not depend on speed; the frame is evaluated at the speed now,
             # so a change of speed reaches η_n with the next window.
             out.append(("profile_psd", self._frame(info, speed, when, window.travelled)))
-        for segment in self.iri.add(self.stream.take_grid()):
+        # The grid heights wait in the stream until they complete a segment (a reset drops them
+        # either way): the same segments, at the same readings, without a call per reading.
+        ready = self.stream.grid_waiting >= self.iri.missing
+        for segment in (self.iri.add(self.stream.take_grid()) if ready else ()):
             self.iri_history.append(segment)
             header = new_header(stamp_sec=when[0], stamp_nanosec=when[1], sequence=self.iri_sequence, speed=speed)
             out.append(("iri", state_frame("iri", header, iri=segment.iri, start=segment.start, end=segment.end)))
@@ -305,9 +308,22 @@ class Ticker:
 
     def __init__(self) -> None:
         self.last: float | None = None
+        self._quiet = (math.inf, -math.inf, 0.0)  # (from, until, period): no tick is due for now in [from, until)
 
     def due(self, now: float, period: float) -> list[float]:
         """The ticks [s] due by ``now`` that have not run yet (the first: the latest multiple)."""
+        start, until, quiet_period = self._quiet
+        if start <= now < until and period == quiet_period:
+            return []  # the common case, once per message in a replay: no arithmetic
+        ticks = self._due(now, period)
+        if self.last is not None:
+            # floor(now / period + 1e-9) stays at last/period below (k + 1 − 1e-9)·period; a margin
+            # below that keeps the shortcut exact.
+            k = round(self.last / period)
+            self._quiet = (self.last, (k + 1 - 4e-9) * period, period)
+        return ticks
+
+    def _due(self, now: float, period: float) -> list[float]:
         latest = math.floor(now / period + 1e-9) * period
         if self.last is not None and latest < self.last:
             self.last = None  # the clock went back (a replay loop)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 DATA = Path(__file__).parent / "data" / "appendix_f.csv"
 RIG_LOAD = 1640.0  # N, static load of the rig (ch. 6)
-# Loaded rolling radius of the rig tyre (SPEC §6): about 0.364 m at 310.3 kPa, 0.344 m at 34.5 kPa.
+# Loaded rolling radius of the rig tyre (the thesis, ch. 6): about 0.364 m at 310.3 kPa, 0.344 m at 34.5 kPa.
 ROLLING_RADIUS = {310.3: 0.364, 34.5: 0.344}
 
 

@@ -1,4 +1,4 @@
-"""Appendix F row by row (SPEC §6): the thesis's measured columns against its own definitions.
+"""Appendix F row by row: the thesis's measured columns against its own definitions.
 
 Tolerances. η and η_n are printed to 3 decimals, so η_n/η carries ≤ 0.002 of rounding; three
 tables (rough1 both pressures, rough2 at 34.5 kPa) also show a steady +0.006..0.008 offset, as if

@@ -71,6 +71,27 @@ def test_sample_bags_hold_the_vehicle_topics():
         assert 37.0 < bag.duration_s <= 38.0
 
 
+def test_the_bags_readme_table_is_what_the_replays_give(replays):
+    """Every row of bags/README.md's table: messages, η_n mean and range, class and verdicts."""
+    rows = {}
+    for line in (BAGS / "README.md").read_text().splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if line.startswith("| `") and len(cells) == 10:
+            rows[cells[0].strip("`")] = cells
+    assert set(rows) == {run.name for run in RUNS}
+    for run in RUNS:
+        r, cells = replays[run.name], rows[run.name]
+        eta = np.array([e.eta_n for e in r.estimates])
+        summary = r.summary()
+        counts = summary["validity"]
+        assert int(cells[6]) == r.messages
+        assert cells[7] == f"{eta.mean():.4f} ({eta.min():.4f}..{eta.max():.4f}), class {summary['road_class']}"
+        assert cells[8] == f"{counts['ok']}/{counts['caution']}/{counts['invalid']}"
+        want = " → ".join(f"{predict(SURFACES[run.surface], OperatingPoint(seg.pressure, seg.speed, seg.slip)).eta_n:.4f}"
+                          for seg in run.segments)
+        assert cells[9] == want
+
+
 @pytest.mark.parametrize("run", [r for r in RUNS if len(r.segments) == 1], ids=lambda r: r.name)
 def test_replay_matches_predict_within_the_stated_scatter(replays, run):
     seg = run.segments[0]

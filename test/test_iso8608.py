@@ -1,4 +1,4 @@
-"""ISO 8608:2016 classification (SPEC §1)."""
+"""ISO 8608:2016 classification (docs/MODEL.md §1)."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""ISO 8608:2016 classification of profiles made by other people's kinds of generator (SPEC §7).
+"""ISO 8608:2016 classification of profiles made by other people's kinds of generator (issue 9).
 
 The generators (road_generators.py) share nothing with roughtrac's own random_profile: a sum of
 cosines at off-grid frequencies and an inverse FFT of deterministic amplitudes, each band-limited

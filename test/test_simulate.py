@@ -1,4 +1,4 @@
-"""Time-domain simulation against the frequency-domain prediction (SPEC §5, issue 2 item 5).
+"""Time-domain simulation against the frequency-domain prediction (docs/MODEL.md §5, issue 2 item 5).
 
 Class-C road, 5 m/s, 137.9 kPa, 20 % slip. Agreement reached (4 seeds × 600 s): E[DBP] within
 0.05 %, σ of the linear part ε2ż + ε3z within 3 %, E[ż²] within 4 %. The full nonlinear eq. 4.19

@@ -1,4 +1,4 @@
-"""Drawbar pull and efficiency: closed forms, program G.3, the sine cross-check, SPEC §6 trends."""
+"""Drawbar pull and efficiency: closed forms, program G.3, the sine cross-check, the thesis's trends (ch. 7)."""
 
 import math
 
@@ -92,7 +92,7 @@ def test_sine_envelope_scales_the_wave_by_the_gain_at_one_over_lambda():
     assert with_env.dbp_std == pytest.approx(scaled.dbp_std, rel=1e-12)
 
 
-# ---------------------------------------------------------------- SPEC §6 trends
+# ---------------------------------------------------------------- the thesis's trends (ch. 7)
 def _optimum(road, pressure, speed=5.0):
     s = np.linspace(0.0, 0.3, 601)
     r = predict(road, OperatingPoint(pressure, speed, s))

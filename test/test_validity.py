@@ -254,9 +254,9 @@ def _cell(verdicts):
 def test_the_readme_states_the_verdict_of_every_thesis_operating_point():
     """The README's table of the thesis's points (point | verdicts | why) is what the model says."""
     readme = (Path(__file__).parents[1] / "README.md").read_text()
-    table = readme.split("<!-- thesis-verdicts -->")[1]
-    rows = [[c.strip() for c in line.strip().strip("|").split("|")] for line in table.strip().splitlines()
-            if line.startswith("|")]
+    after = readme.split("<!-- thesis-verdicts -->")[1].strip().splitlines()
+    table = after[:next((i for i, line in enumerate(after) if not line.startswith("|")), len(after))]  # the one table
+    rows = [[c.strip() for c in line.strip().strip("|").split("|")] for line in table]
     stated = {r[0]: r[1] for r in rows[2:]}  # after the header and its rule
     assert stated == {k: _cell(v) for k, v in thesis_points().items()}
 

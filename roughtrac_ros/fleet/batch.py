@@ -90,7 +90,7 @@ def process_bag(bag: str, out: str, values: dict[str, Any], vehicle: str, vehicl
         dataset.write_table(root, "bags", ident, [summary])  # last: the bag is done
         dataset.remove(root, "failures", ident)
         return {"bag": bag, "status": "ok", "messages": summary["messages"], "seconds": time.perf_counter() - start,
-                "windows": len(rows)}
+                "windows": len(rows), "peak_rss_mb": _peak_rss_mb()}
     except (RoughtracError, OSError, ValueError) as exc:
         reason = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
     except Exception as exc:  # noqa: BLE001 - a bag that breaks us is still one failure, not a lost batch
@@ -102,6 +102,13 @@ def process_bag(bag: str, out: str, values: dict[str, Any], vehicle: str, vehicl
     dataset.write_table(root, "failures", ident, [{"bag": bag, "vehicle": vehicle, "bag_id": ident, "error": reason,
                                                    "time": time.time()}])
     return {"bag": bag, "status": "failed", "error": reason, "messages": 0, "seconds": time.perf_counter() - start, "windows": 0}
+
+
+def _peak_rss_mb() -> float:
+    """This worker process's peak resident memory so far [MB] (Linux reports KiB)."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def _report(bag: str, root: Path, ident: str, values: dict[str, Any], vehicle_file: str | None) -> None:

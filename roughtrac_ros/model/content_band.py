@@ -1,4 +1,4 @@
-"""The band a profile really holds (ISO 8608:2016 fits only there; SPEC §7).
+"""The band a profile really holds (ISO 8608:2016 fits only there; README "Roads").
 
 Real profiles are band-limited: a generator synthesises only its band, a profiler high-passes the
 long waves and low-passes before sampling, a sensor adds a white noise floor. Outside the band a

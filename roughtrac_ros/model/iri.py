@@ -1,4 +1,4 @@
-"""The International Roughness Index (ASTM E1926; Sayers' golden quarter car; SPEC §7).
+"""The International Roughness Index (ASTM E1926; Sayers' golden quarter car; docs/MODEL.md §7).
 
 The golden car (per unit sprung mass: k1 = 653, k2 = 63.3 s⁻², c = 6.0 s⁻¹, μ = 0.15) drives the
 profile at 80 km/h after a 250 mm moving average; the IRI is the suspension's accumulated stroke
@@ -170,6 +170,11 @@ class IriStream:
         self._state: np.ndarray | None = None
         self._start = 0.0  # distance of the current segment's start [m]
         self.restarts = getattr(self, "restarts", -1) + 1
+
+    @property
+    def missing(self) -> int:
+        """How many more grid heights the segment under way needs before it completes."""
+        return self.steps + self.window - len(self._heights)
 
     def add(self, heights: np.ndarray) -> list[IriSegment]:
         """Take grid heights; the segments they complete."""

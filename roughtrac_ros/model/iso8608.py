@@ -1,4 +1,4 @@
-"""ISO 8608:2016 road classes A-H from the displacement PSD at n0 = 0.1 c/m (SPEC §1).
+"""ISO 8608:2016 road classes A-H from the displacement PSD at n0 = 0.1 c/m (docs/MODEL.md §1).
 
 The thesis's Fig. 2.3.2 and Table 5.1 use the 1982 draft (reference frequency 1/2π c/m);
 this module uses only the 2016 standard: waviness w = 2, Gd(n0) at n0 = 0.1 c/m.

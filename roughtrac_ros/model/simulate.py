@@ -1,4 +1,4 @@
-"""Time-domain check of the frequency-domain prediction (SPEC §5; thesis eqs. 3.1, 4.19, 4.30).
+"""Time-domain check of the frequency-domain prediction (docs/MODEL.md §5; thesis eqs. 3.1, 4.19, 4.30).
 
 A random profile of known PSD is rolled over at constant speed: the rectangular envelope is a
 moving average over the contact length (eq. 3.1), the 1-DOF base-excited tyre (eq. 4.30) is

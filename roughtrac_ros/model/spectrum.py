@@ -1,4 +1,4 @@
-"""Welch's averaged periodogram in plain numpy (thesis app. A; SPEC §1).
+"""Welch's averaged periodogram in plain numpy (thesis app. A; docs/MODEL.md §1).
 
 scipy.signal does the same, but importing it costs most of a second, which every command and
 every replay would pay; these few lines are checked against scipy.signal.welch in the tests.

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 
 from .errors import RoughtracError, in_range, positive
@@ -53,26 +55,48 @@ class ProfileStream:
         self._v: list[float] = []
         self._next_end = self.length
         self._next_grid = 0  # index of the next grid height to hand out (take_grid)
-        self._grid: list[np.ndarray] = []
+        self._grid: list[float] = []
+
+    @property
+    def grid_waiting(self) -> int:
+        """How many grid heights take_grid would hand out now."""
+        return len(self._grid)
 
     def take_grid(self) -> np.ndarray:
         """The grid heights [m] reached since the last call, in order (for a continuous consumer
         such as the IRI); after a reset, the new profile's from its start."""
-        if not self._grid:
-            return np.empty(0)
-        out = np.concatenate(self._grid)
+        out = np.array(self._grid, dtype=float)
         self._grid.clear()
         return out
 
     def _emit_grid(self) -> None:
         """Interpolate the grid points the newest sample has passed."""
-        last = int(np.floor(self._x[-1] / self.dx + 1e-9))
-        if last < self._next_grid or len(self._x) < 2:
+        if len(self._x) < 2:
             return
-        points = np.arange(self._next_grid, last + 1) * self.dx
+        x1 = self._x[-1]
+        last = math.floor(x1 / self.dx + 1e-9)
+        if last < self._next_grid:
+            return
         # Every point before the previous sample was handed out already: the new ones lie between
-        # the last two samples (the same interpolation the windows make).
-        self._grid.append(np.interp(points, self._x[-2:], self._h[-2:]))
+        # the last two samples. A sample's few points in plain floats, the arithmetic of np.interp
+        # (the windows' interpolation) step for step, since this runs for every reading.
+        x0, h0, h1 = self._x[-2], self._h[-2], self._h[-1]
+        slope = (h1 - h0) / (x1 - x0)
+        for k in range(self._next_grid, last + 1):
+            p = k * self.dx
+            if p >= x1:
+                self._grid.append(h1)
+            elif p < x0:
+                self._grid.append(h0)
+            elif p == x0:
+                self._grid.append(h0)
+            else:
+                value = slope * (p - x0) + h0
+                if value != value:
+                    value = slope * (p - x1) + h1
+                    if value != value and h0 == h1:
+                        value = h0
+                self._grid.append(value)
         self._next_grid = last + 1
 
     def add(self, t: float, height: float, speed: float) -> Window | None:

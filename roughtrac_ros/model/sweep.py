@@ -16,7 +16,7 @@ from .tyre import Tyre
 
 KINDS = ("slip", "speed", "pressure", "roughness")
 THESIS_PRESSURES = (310.3e3, 137.9e3, 34.5e3)  # Pa, ch. 5
-# Geometric means of the Table 5.1 ranges (SPEC §6), n = 2 as the thesis's random roads.
+# Geometric means of the Table 5.1 ranges, n = 2 as the thesis's random roads.
 THESIS_ROADS = {"very-good": 2.5e-7, "average": 4.1e-6, "very-poor": 6.5e-5}
 AXIS = {
     "slip": ("slip", "1", lambda k: np.linspace(0.005, 0.65, k)),  # G.3 loops 2..65 %; we start lower so stiff tyres show their optimum

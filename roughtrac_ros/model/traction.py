@@ -1,4 +1,4 @@
-"""Drawbar pull, its spread, and tractive efficiencies (thesis 4.3, 4.4.2, 4.5, app. D; SPEC §5).
+"""Drawbar pull, its spread, and tractive efficiencies (thesis 4.3, 4.4.2, 4.5, app. D; docs/MODEL.md §5).
 
 All functions broadcast: pass arrays of pressure, speed, slip or torque to evaluate a sweep
 in one call.

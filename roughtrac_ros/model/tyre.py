@@ -1,4 +1,4 @@
-"""Tyre description and its properties at an inflation pressure (thesis ch. 4, 6; SPEC §3).
+"""Tyre description and its properties at an inflation pressure (thesis ch. 4, 6; docs/MODEL.md §3).
 
 The default :class:`Tyre` is the thesis's Michelin 7:00 R16 XCL radial (buffed), whose
 stiffness, contact-length coefficient and damping ratio follow the empirical laws of

@@ -133,7 +133,7 @@ class Validity:
 
 
 def lift_off_probability(static_load: Numeric, load_std: Numeric, periodic: bool = False) -> Numeric:
-    """P(dynamic load > static load) [1]: Φ(−mg/σ_N) for a Gaussian load (SPEC §7), or the share of
+    """P(dynamic load > static load) [1]: Φ(−mg/σ_N) for a Gaussian load (docs/MODEL.md §6), or the share of
     a period a sinusoidal load of amplitude √2 σ_N spends below −mg when ``periodic``."""
     if type(load_std) is float and type(static_load) is float:
         if load_std <= 0.0:
