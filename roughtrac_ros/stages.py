@@ -233,6 +233,11 @@ class ProfileStage:
         window = self.stream.add(stamp, -value, speed)  # a downward ranger: farther ground is lower
         if self.stream.resets != resets:
             self.iri.reset()  # a gap in the profile: the segment under way is lost, not bridged
+        # The grid heights wait in the stream until they complete a segment (a reset drops them
+        # either way): the same segments, at the same readings, without a call per reading.
+        ready = self.stream.grid_waiting >= self.iri.missing
+        if window is None and not ready:
+            return []  # most readings: nothing completes
         out: list[tuple[str, Frame]] = []
         sec = math.floor(stamp)
         when = (int(sec), int(round((stamp - sec) * 1e9)) % 1_000_000_000)
@@ -241,9 +246,6 @@ class ProfileStage:
             # The road's PSD in Ω does not depend on speed; the frame is evaluated at the speed now,
             # so a change of speed reaches η_n with the next window.
             out.append(("profile_psd", self._frame(info, speed, when, window.travelled)))
-        # The grid heights wait in the stream until they complete a segment (a reset drops them
-        # either way): the same segments, at the same readings, without a call per reading.
-        ready = self.stream.grid_waiting >= self.iri.missing
         for segment in (self.iri.add(self.stream.take_grid()) if ready else ()):
             self.iri_history.append(segment)
             header = new_header(stamp_sec=when[0], stamp_nanosec=when[1], sequence=self.iri_sequence, speed=speed)
@@ -370,6 +372,9 @@ class TrackDelay:
 
     def release(self, now: float) -> list[Frame]:
         """The held frames whose wheel has reached their road by ``now`` [s], in order."""
+        if not self.held:
+            self._now = now
+            return []  # every message of a replay asks: most find nothing held
         if now < self._now - 1.0:
             self.held.clear()  # the clock jumped back (a looped replay): those roads are not ahead any more
         self._now = now

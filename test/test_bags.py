@@ -276,3 +276,26 @@ def test_fast_readers_follow_cdr_alignment(frame_id, child, joints, value, vx):
 def test_big_endian_data_goes_to_rosbags():
     assert cdr.fast_reader("sensor_msgs/msg/Range", b"\x00\x00\x00\x00") is None
     assert cdr.fast_reader("std_msgs/msg/String", b"\x00\x01\x00\x00") is None
+
+
+def test_chunks_that_overlap_in_time_still_read_in_time_order(tmp_path):
+    """No writer we know makes them, but MCAP allows chunks whose times overlap: messages come out
+    in log-time order across chunks, equal times in the order they were written."""
+    def cdr_string(text: str) -> bytes:
+        raw = text.encode() + b"\0"
+        return b"\x00\x01\x00\x00" + len(raw).to_bytes(4, "little") + raw
+
+    pad = "x" * 600  # ~2400 messages of 600 bytes: rosbags closes a chunk at 1 MiB, so three chunks
+    times = [2 * k for k in range(1200)] + [2 * k + 1 for k in range(1200)]  # the second half falls between the first's
+    times[1300] = times[1299] = 2 * 700  # and two of them at a time the first half has too
+    with BagWriter(tmp_path / "overlap.mcap", "mcap") as writer:
+        for k, t in enumerate(times):
+            writer.write_raw("/text", "std_msgs/msg/String", 1_000_000 + t, cdr_string(f"{k} {pad}"))
+    with McapFile(tmp_path / "overlap.mcap") as mcap:
+        spans = [(c.start_time, c.end_time) for c in mcap.chunks()]
+    assert len(spans) >= 2 and any(b[0] < a[1] for a, b in zip(spans, spans[1:]))  # they do overlap
+    with BagReader(tmp_path / "overlap.mcap", {"text": None}) as reader:
+        got = [(t, int(bytes(raw[8:]).split(b" ")[0])) for _, t, raw in reader.raw()]
+    assert [t for t, _ in got] == sorted(1_000_000 + t for t in times)
+    at_1400 = [k for t, k in got if t == 1_000_000 + 1400]
+    assert at_1400 == [700, 1299, 1300]  # equal times: in the order written

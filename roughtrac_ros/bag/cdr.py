@@ -16,6 +16,8 @@ _I32 = struct.Struct("<i")
 _U32 = struct.Struct("<I")
 _F32x5 = struct.Struct("<5f")
 _F64x2 = struct.Struct("<2d")
+_F64 = struct.Struct("<d")
+_HEAD = struct.Struct("<iII")  # std_msgs/Header: stamp sec, nanosec, frame_id length
 
 
 def _align(pos: int, size: int) -> int:
@@ -59,12 +61,18 @@ def _stamp(body: memoryview) -> float:
     return _I32.unpack_from(body, 0)[0] + _U32.unpack_from(body, 4)[0] * 1e-9
 
 
+_new = object.__new__
+
+
 def read_range(data: bytes) -> Reading:
     """sensor_msgs/msg/Range: header stamp, min_range, max_range, range [m]."""
-    body = memoryview(data)[4:]
-    pos = _after_header(body) + 1  # radiation_type, uint8
-    _fov, low, high, value, _var = _F32x5.unpack_from(body, _align(pos, 4))
-    return Reading(_stamp(body), min_range=low, max_range=high, range=value)
+    # The hottest reader (hundreds of readings a second): the header inline, no keyword arguments.
+    sec, nanosec, size = _HEAD.unpack_from(data, 4)
+    pos = 16 + size + 1  # encapsulation 4, stamp 8, frame_id length 4 and bytes, radiation_type uint8
+    _fov, low, high, value, _var = _F32x5.unpack_from(data, pos + (-(pos - 4) % 4))
+    r = _new(Reading)
+    r.stamp, r.min_range, r.max_range, r.range = sec + nanosec * 1e-9, low, high, value
+    return r
 
 
 def read_odometry(data: bytes) -> Reading:
@@ -110,9 +118,12 @@ def read_fluid_pressure(data: bytes) -> Reading:
 
 def read_wrench_stamped(data: bytes) -> Reading:
     """geometry_msgs/msg/WrenchStamped: wrench.force.x [N]."""
-    body = memoryview(data)[4:]
-    (force_x,) = struct.unpack_from("<d", body, _align(_after_header(body), 8))
-    return Reading(_stamp(body), force_x=force_x)
+    sec, nanosec, size = _HEAD.unpack_from(data, 4)
+    pos = 16 + size  # past the header, in the buffer's own offsets (the body starts at 4)
+    (force_x,) = _F64.unpack_from(data, pos + (-(pos - 4) % 8))
+    r = _new(Reading)
+    r.stamp, r.force_x = sec + nanosec * 1e-9, force_x
+    return r
 
 
 def flat(topic: str, msg: Any) -> Reading:

@@ -17,10 +17,9 @@ from __future__ import annotations
 import functools
 import heapq
 import sqlite3
-import zlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 from ..model.errors import RoughtracError
 from ..outputs import OutputError, Staged, checked_target
@@ -132,7 +131,9 @@ def _metadata_layout(bag: Path) -> _Layout:
 
     meta_path = bag / "metadata.yaml"
     try:
-        meta = yaml.safe_load(meta_path.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+        # libyaml's loader where the wheel has it: the pure-Python one costs milliseconds a bag.
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+        meta = yaml.load(meta_path.read_text(encoding="utf-8"), Loader=loader)["rosbag2_bagfile_information"]  # noqa: S506 - a safe loader
         storage = str(meta["storage_identifier"])
         names = [str(n) for n in meta["relative_file_paths"]]
         topics: dict[str, tuple[str, int | None]] = {
@@ -236,19 +237,27 @@ class _Mcap(_Storage):
             # Chunks come in order of their first message, so a message held back is final once a
             # chunk starting after it begins: memory holds about one chunk, and overlapping chunks
             # (which no writer we know makes) still come out in time order.
-            pending: list[tuple[int, int, str, bytes | memoryview]] = []
+            held: list[tuple[int, int, str, bytes | memoryview]] = []  # sorted by (time, record order)
             seq = 0
+            names: dict[int, str] = {}
             for chunk in self.file.chunks():
-                while pending and pending[0][0] < chunk.start_time:
-                    t, _, topic, data = heapq.heappop(pending)
+                i = 0
+                while i < len(held) and held[i][0] < chunk.start_time:
+                    t, _, topic, data = held[i]
                     yield t, topic, data
-                batch = sorted(((t, c, d) for c, t, d in self.file.messages(chunk) if self._topic(c) in topics),
-                               key=lambda m: m[0])  # stable: equal stamps keep their record order
-                for t, c, d in batch:
-                    heapq.heappush(pending, (t, seq, self._topic(c), d))
-                    seq += 1
-            while pending:
-                t, _, topic, data = heapq.heappop(pending)
+                    i += 1
+                batch: list[tuple[int, int, str, bytes | memoryview]] = []
+                for c, t, d in self.file.messages(chunk):
+                    name = names.get(c)
+                    if name is None:
+                        name = names[c] = self._topic(c)
+                    if name in topics:
+                        batch.append((t, seq, name, d))
+                        seq += 1
+                batch.sort(key=lambda m: m[0])  # stable: equal stamps keep their record order
+                # Chunks that overlap in time (no writer we know makes them) merge with what is held.
+                held = batch if i == len(held) else sorted(held[i:] + batch, key=lambda m: (m[0], m[1]))
+            for t, _, topic, data in held:
                 yield t, topic, data
         except McapError as exc:
             raise BagError(f"MCAP file {self.path} is truncated or corrupt: {exc}") from exc
@@ -356,18 +365,17 @@ class BagReader:
         merged: Iterator[tuple[int, str, bytes | memoryview]] = streams[0] if len(streams) == 1 else heapq.merge(*streams, key=lambda m: m[0])
         read = {t: 0 for t in wanted}
         first = last = None
-        same_time: set[tuple[str, int]] = set()  # (topic, checksum) of the messages at the current log time
+        same_time: list[tuple[str, bytes | memoryview]] = []  # the messages at the current log time
         decompress = _zstd_decompress if self.layout.compression == "message" else None
         for time_ns, topic, data in merged:
             if time_ns != last:
                 same_time.clear()
                 last = time_ns
                 first = time_ns if first is None else first
-            key = (topic, zlib.crc32(data))
-            if key in same_time:
+            elif any(t == topic and d == data for t, d in same_time):
                 raise BagError(f"bag {self.path}: a {topic_key(topic)} message at {time_ns} ns appears twice "
                                "(same topic, time and bytes): the bag is damaged")
-            same_time.add(key)
+            same_time.append((topic, data))
             read[topic] += 1
             yield wanted[topic], time_ns, (decompress(data) if decompress else data)
         for topic, con in wanted.items():
@@ -395,16 +403,18 @@ class BagReader:
         """(topic, type, log time [ns], message) tuples: messages() without the wrapper, for hot loops."""
         from .cdr import READERS, fast_reader
 
-        readers: dict[int, Any] = {}
+        readers: dict[int, tuple[Callable[[Any], Any] | None, str]] = {}
         for con, time_ns, raw in self.raw():
-            reader = readers.get(con.id, False)
-            if reader is False:
-                reader = readers[con.id] = fast_reader(con.msgtype, raw) if fast and con.msgtype in READERS else None
+            known = readers.get(con.id)
+            if known is None:
+                known = readers[con.id] = (fast_reader(con.msgtype, raw) if fast and con.msgtype in READERS else None,
+                                           topic_key(con.topic))
+            reader, key = known
             try:
                 msg = reader(raw) if reader is not None else self.deserialize(raw, con.msgtype)
             except Exception as exc:
-                raise BagError(f"bag {self.path}: a {topic_key(con.topic)} message at {time_ns} ns does not decode: {_why(exc)}") from exc
-            yield topic_key(con.topic), con.msgtype, time_ns, msg
+                raise BagError(f"bag {self.path}: a {key} message at {time_ns} ns does not decode: {_why(exc)}") from exc
+            yield key, con.msgtype, time_ns, msg
 
     def close(self) -> None:
         """Release the files."""

@@ -129,8 +129,9 @@ class WheelChain:
     def due(self, now: float) -> list[tuple[str, Frame]]:
         """What the wheel's timers produce by ``now``: the measured ticks (as the estimator's timer
         would have run them), then the profile windows the wheel has reached (track_offset)."""
-        out = [(self.prefix + frames.layout(name).topic, frame) for tick in self.efficiency.ticks_until(now)
-               for name, frame in self.efficiency.measured_frames(tick)]
+        ticks = self.efficiency.ticks_until(now)
+        out = [(self.prefix + frames.layout(name).topic, frame) for tick in ticks
+               for name, frame in self.efficiency.measured_frames(tick)] if ticks else []
         for frame in self.envelope.delay.release(now):
             out += self._downstream(frame, now)
         return out
