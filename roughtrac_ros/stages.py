@@ -345,9 +345,15 @@ class Ticker:
 class TrackDelay:
     """A wheel ``offset`` metres behind its track's ranger meets each profile window offset/V
     later: the frame is held that long and stamped with the time the wheel reaches its road, so
-    the wheel's own pressure, speed and torque at that time are the ones its chain uses."""
+    the wheel's own pressure, speed and torque at that time are the ones its chain uses.
+
+    It is released ``MARGIN`` after that time: the readings stamped up to it (a tyre pressure,
+    a joint state) travel on their own topics, and on a loaded machine or across processes they
+    may arrive a little after the clock passed their stamp. Waiting for them makes the chain pick
+    the same readings live as offline."""
 
     MAX_HELD = 1000  # frames: a clock that stopped must not hold memory without bound
+    MARGIN = 0.25  # s: well beyond the delivery delay of a sensor reading, well below a window hop
 
     def __init__(self, offset: float) -> None:
         self.offset = float(offset)
@@ -371,7 +377,7 @@ class TrackDelay:
         return []
 
     def release(self, now: float) -> list[Frame]:
-        """The held frames whose wheel has reached their road by ``now`` [s], in order."""
+        """The held frames whose wheel reached their road MARGIN before ``now`` [s], in order."""
         if not self.held:
             self._now = now
             return []  # every message of a replay asks: most find nothing held
@@ -379,7 +385,7 @@ class TrackDelay:
             self.held.clear()  # the clock jumped back (a looped replay): those roads are not ahead any more
         self._now = now
         out = []
-        limit = round(now * 1e9)
+        limit = round((now - self.MARGIN) * 1e9)
         while self.held and self.held[0][0] <= limit:
             out.append(self.held.popleft()[1])
         return out

@@ -92,8 +92,10 @@ def test_a_rear_wheel_meets_the_road_offset_over_v_later():
     delay = TrackDelay(2.6)
     header = frames.new_header(stamp_sec=100.0, stamp_nanosec=0.0, speed=2.0)
     frame = frames.table_frame("profile_psd", header, np.array([0.1, 0.2]), psd_y1=np.array([1e-5, 1e-6]))
-    assert delay.hold(frame) == [] and delay.release(101.29) == []
-    (out,) = delay.release(101.3)  # 2.6 m at 2 m/s
+    # 2.6 m at 2 m/s: the wheel is there at 101.3 s, and the frame leaves once the readings
+    # stamped up to then have had TrackDelay.MARGIN to arrive.
+    assert delay.hold(frame) == [] and delay.release(101.29 + TrackDelay.MARGIN) == []
+    (out,) = delay.release(101.3 + TrackDelay.MARGIN)
     assert out.stamp == (101, 300_000_000) and out.header["sequence"] == frame.header["sequence"]
     delay.hold(frame)
     assert delay.release(50.0) == [] and not delay.held  # the clock jumped back: the road is not ahead any more
@@ -208,8 +210,8 @@ def test_cli_replay_and_report_of_a_vehicle(tmp_path, capsys):
 # ------------------------------------------------------------------------------- live
 @pytest.fixture(scope="module")
 def short_vehicle_bag(tmp_path_factory):
-    """The sample vehicle for 16 s: live replays run at the bag's own rate (the composed vehicle
-    graph's 11 nodes keep up with two 250 Hz rangers at 1×, not at 2×, on two cores)."""
+    """The sample vehicle for 16 s (the composed vehicle graph's 11 nodes keep up with two 250 Hz
+    rangers at 1×, not at 2×, on two cores; the live tests replay it at half rate)."""
     from dataclasses import replace
 
     from roughtrac_ros.bag.samples import VEHICLE_RUN, write_vehicle_run
@@ -231,7 +233,9 @@ def _live(bag, processes: bool):
         probe.listen(Float64MultiArray, "vehicle/state", FRAME_QOS)
         graph.nodes.append(probe)
         graph.executor.add_node(probe)
-        replay = subprocess.Popen(CLI + ["replay", str(bag), "--live", "--wait", "30"],
+        # Half the bag's rate: eleven nodes (or thirteen processes) on two cores keep up at 1×, but
+        # with no room for a loaded CI machine, and a state lost to an overrun is not what is tested.
+        replay = subprocess.Popen(CLI + ["replay", str(bag), "--live", "--wait", "30", "--rate", "0.5"],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         graph.spin_until(lambda: replay.poll() is not None, 90.0)
         graph.spin_for(1.5)

@@ -14,7 +14,7 @@ import time
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, Callable, TextIO
 
 import numpy as np
 
@@ -328,47 +328,74 @@ def write_frames(writer: BagWriter, time_ns: int, produced: list[tuple[str, Fram
                          build(writer.store, "std_msgs/msg/Float64", data=float(frame.field("eta_n"))))
 
 
-def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, Any], progress: bool | None = None,
-                   overwrite: bool = False) -> ReplayResult:
-    """Run the chain over ``bag``; write frames and estimates to ``out`` (MCAP) unless None."""
-    chain = Chain(values)
-    result = ReplayResult()
-    with BagReader(bag, {t: INPUT_TYPES[t] for t in Chain.TOPICS}) as reader:
-        reader.require(["range"])
-        result.bag_seconds = reader.duration_s
+@dataclass
+class _Run:
+    """What driving a chain over a bag measured."""
+
+    messages: int
+    bag_seconds: float
+    wall_seconds: float
+    output: Path | None
+
+
+def _drive(bag: str | Path, topics: dict[str, str | None], required: list[str], out: str | Path | None, overwrite: bool,
+           progress: bool | None, take: Callable[[str, int, Any], list[tuple[str, Frame]]],
+           check: Callable[[int], None]) -> _Run:
+    """Feed every message of ``bag`` to ``take`` (topic, log time [ns], message → the frames it
+    produced) in log-time order, writing the frames to ``out`` unless None; ``check`` (the count
+    of messages) raises when the replay produced nothing, and the half-written output goes."""
+    with BagReader(bag, topics) as reader:
+        reader.require(required)
+        bag_seconds = reader.duration_s
         writer = BagWriter(out, "mcap", overwrite=overwrite) if out is not None else None
         bar = Progress(reader.message_count, enabled=progress)
         start = time.perf_counter()
         try:
             i = -1
             for i, (topic, _, time_ns, msg) in enumerate(reader.decoded()):
-                produced = chain.feed(topic, msg, time_ns * 1e-9)
-                if produced:
-                    by_topic = dict(produced)
-                    state = by_topic.get("traction/state")
-                    if state is not None:
-                        result.estimates.append(Estimate(time_ns, int(state.header["sequence"]), state.field("eta_n"), state,
-                                                         by_topic.get("traction/advice"), by_topic["roughness/profile_psd"],
-                                                         chain.efficiency.validity))
-                    result.measured += [f for t, f in produced if t == "traction/measured_state"]
-                    result.iri += [f for t, f in produced if t == "roughness/iri"]
-                    if writer is not None:
-                        write_frames(writer, time_ns, produced)
+                produced = take(topic, time_ns, msg)
+                if writer is not None and produced:
+                    write_frames(writer, time_ns, produced)
                 if i % 2000 == 0:
                     bar.update(i)
-            result.messages = i + 1
-            if not result.estimates:
-                raise BagError(f"{bag}: no profile window completed in {result.messages} messages: its range readings do not "
-                               f"cover one window_length ({values['window_length']:g} m) of travel, or were all rejected "
-                               f"({chain.profile.dropped_readings} out of range, {dict(chain.rejected) or 'none'} dropped)")
+            check(i + 1)
         except BaseException:
             if writer is not None:
                 writer.abort()
             raise
-        result.wall_seconds = time.perf_counter() - start
+        wall = time.perf_counter() - start
         bar.close()
-        if writer is not None:
-            result.output = writer.close()
+        output = writer.close() if writer is not None else None
+    return _Run(i + 1, bag_seconds, wall, output)
+
+
+def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, Any], progress: bool | None = None,
+                   overwrite: bool = False) -> ReplayResult:
+    """Run the chain over ``bag``; write frames and estimates to ``out`` (MCAP) unless None."""
+    chain = Chain(values)
+    result = ReplayResult()
+
+    def take(topic: str, time_ns: int, msg: Any) -> list[tuple[str, Frame]]:
+        produced = chain.feed(topic, msg, time_ns * 1e-9)
+        if produced:
+            by_topic = dict(produced)
+            state = by_topic.get("traction/state")
+            if state is not None:
+                result.estimates.append(Estimate(time_ns, int(state.header["sequence"]), state.field("eta_n"), state,
+                                                 by_topic.get("traction/advice"), by_topic["roughness/profile_psd"],
+                                                 chain.efficiency.validity))
+            result.measured += [f for t, f in produced if t == "traction/measured_state"]
+            result.iri += [f for t, f in produced if t == "roughness/iri"]
+        return produced
+
+    def check(messages: int) -> None:
+        if not result.estimates:
+            raise BagError(f"{bag}: no profile window completed in {messages} messages: its range readings do not "
+                           f"cover one window_length ({values['window_length']:g} m) of travel, or were all rejected "
+                           f"({chain.profile.dropped_readings} out of range, {dict(chain.rejected) or 'none'} dropped)")
+
+    run = _drive(bag, {t: INPUT_TYPES[t] for t in Chain.TOPICS}, ["range"], out, overwrite, progress, take, check)
+    result.messages, result.bag_seconds, result.wall_seconds, result.output = run.messages, run.bag_seconds, run.wall_seconds, run.output
     result.rejected = chain.rejected
     result.dropped_readings = chain.profile.dropped_readings
     return result
@@ -418,53 +445,38 @@ def replay_vehicle(bag: str | Path, out: str | Path | None, values: dict[str, An
     """Run a vehicle's graph over ``bag``; write every frame to ``out`` (MCAP) unless None."""
     chain = VehicleChain(spec, values)
     result = VehicleResult(spec, wheels={name: ReplayResult() for name in chain.wheels}, iri={t: [] for t in spec.tracks})
-    with BagReader(bag, chain.topics) as reader:
-        reader.require(list(chain.range_topics))
-        result.bag_seconds = reader.duration_s
-        writer = BagWriter(out, "mcap", overwrite=overwrite) if out is not None else None
-        bar = Progress(reader.message_count, enabled=progress)
-        start = time.perf_counter()
-        profiles: dict[str, Frame] = {}
-        try:
-            i = -1
-            for i, (topic, _, time_ns, msg) in enumerate(reader.decoded()):
-                produced = chain.feed(topic, msg, time_ns * 1e-9)
-                for t, frame in produced:
-                    first, _, rest = t.partition("/")
-                    if rest == "roughness/profile_psd":
-                        profiles[first] = frame
-                    elif rest == "roughness/iri":
-                        result.iri[first].append(frame)
-                    elif rest == "traction/state":
-                        wheel = chain.wheels[first]
-                        track = next(w.track for w in spec.driven if w.name == first)
-                        result.wheels[first].estimates.append(Estimate(time_ns, int(frame.header["sequence"]), frame.field("eta_n"),
-                                                                       frame, None, profiles.get(track), wheel.efficiency.validity))
-                    elif rest == "traction/advice" and result.wheels[first].estimates:
-                        result.wheels[first].estimates[-1].advice = frame
-                    elif rest == "traction/measured_state":
-                        result.wheels[first].measured.append(frame)
-                    elif t == "vehicle/state":
-                        table = next(f for tt, f in produced if tt == "vehicle/wheels"
-                                     and f.header["sequence"] == frame.header["sequence"])
-                        result.vehicle.append((time_ns, frame, table))
-                if writer is not None and produced:
-                    write_frames(writer, time_ns, produced)
-                if i % 2000 == 0:
-                    bar.update(i)
-            result.messages = i + 1
-            if not result.vehicle:
-                raise BagError(f"{bag}: no vehicle state in {result.messages} messages: its rangers "
-                               f"({', '.join(chain.range_topics)}) do not cover one window_length of travel before every "
-                               f"driven wheel reaches it, or the wheels' states were refused ({dict(chain.all_rejected) or 'none'})")
-        except BaseException:
-            if writer is not None:
-                writer.abort()
-            raise
-        result.wall_seconds = time.perf_counter() - start
-        bar.close()
-        if writer is not None:
-            result.output = writer.close()
+    profiles: dict[str, Frame] = {}
+    track_of = {w.name: w.track for w in spec.driven}
+
+    def take(topic: str, time_ns: int, msg: Any) -> list[tuple[str, Frame]]:
+        produced = chain.feed(topic, msg, time_ns * 1e-9)
+        for t, frame in produced:
+            first, _, rest = t.partition("/")
+            if rest == "roughness/profile_psd":
+                profiles[first] = frame
+            elif rest == "roughness/iri":
+                result.iri[first].append(frame)
+            elif rest == "traction/state":
+                wheel = chain.wheels[first]
+                result.wheels[first].estimates.append(Estimate(time_ns, int(frame.header["sequence"]), frame.field("eta_n"),
+                                                               frame, None, profiles.get(track_of[first]), wheel.efficiency.validity))
+            elif rest == "traction/advice" and result.wheels[first].estimates:
+                result.wheels[first].estimates[-1].advice = frame
+            elif rest == "traction/measured_state":
+                result.wheels[first].measured.append(frame)
+            elif t == "vehicle/state":
+                table = next(f for tt, f in produced if tt == "vehicle/wheels" and f.header["sequence"] == frame.header["sequence"])
+                result.vehicle.append((time_ns, frame, table))
+        return produced
+
+    def check(messages: int) -> None:
+        if not result.vehicle:
+            raise BagError(f"{bag}: no vehicle state in {messages} messages: its rangers "
+                           f"({', '.join(chain.range_topics)}) do not cover one window_length of travel before every "
+                           f"driven wheel reaches it, or the wheels' states were refused ({dict(chain.all_rejected) or 'none'})")
+
+    run = _drive(bag, chain.topics, list(chain.range_topics), out, overwrite, progress, take, check)
+    result.messages, result.bag_seconds, result.wall_seconds, result.output = run.messages, run.bag_seconds, run.wall_seconds, run.output
     result.rejected = chain.all_rejected
     result.ticks_skipped = chain.vehicle.skipped
     return result
