@@ -330,3 +330,16 @@ def test_the_fleet_report_of_a_dataset(fleet, tmp_path, capsys):
     assert (tmp_path / "f.html").read_text().startswith("<!DOCTYPE html>")
     assert main(["report", str(out), "--vehicle", str(VEHICLE), "-o", str(tmp_path / "g.html")]) == 2
     assert "batch dataset" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--scheduler", "foo"], "no Dask scheduler at foo"),
+    (["--vehicle", str(ROOT / "config" / "roughtrac.yaml")], "vehicle file"),
+    (["-p", "speed:=abc"], "speed must be a double"),
+])
+def test_a_bad_batch_command_is_one_line_and_creates_nothing(tmp_path, capsys, args, words):
+    out = tmp_path / "ds"
+    assert main(["batch", str(BAGS / "sine_34kPa_3mps"), "-o", str(out), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("roughtrac: error:") and words in err and err.count("\n") == 1
+    assert not out.exists()

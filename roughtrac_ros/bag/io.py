@@ -133,7 +133,7 @@ def _metadata_layout(bag: Path) -> _Layout:
     try:
         # libyaml's loader where the wheel has it: the pure-Python one costs milliseconds a bag.
         loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-        meta = yaml.load(meta_path.read_text(encoding="utf-8"), Loader=loader)["rosbag2_bagfile_information"]  # noqa: S506 - a safe loader
+        meta = yaml.load(meta_path.read_text(encoding="utf-8"), Loader=loader)["rosbag2_bagfile_information"]
         storage = str(meta["storage_identifier"])
         names = [str(n) for n in meta["relative_file_paths"]]
         topics: dict[str, tuple[str, int | None]] = {

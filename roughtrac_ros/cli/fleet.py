@@ -15,14 +15,16 @@ def cmd_batch(args: argparse.Namespace) -> int:
     from .bags import warn
 
     try:
-        from ..fleet.batch import Progress, find_bags, run_batch
+        import distributed  # noqa: F401 - both are imported where they are used; here only checked
+        import pyarrow  # noqa: F401
+
+        from ..fleet.batch import run_batch
     except ImportError as exc:  # pragma: no cover - the fleet extra missing
         raise RoughtracError(f"roughtrac batch needs the fleet extra (pip install 'roughtrac_ros[fleet]'): {exc.name} is missing") from None
     values = params_from(args, warn)
-    total = len(find_bags(args.paths))
-    progress = Progress(total, enabled=False if args.no_progress or args.json else None)
     outcomes = run_batch(args.paths, args.out, values, scheduler=args.scheduler, workers=int(args.workers) if args.workers else None,
-                         vehicle_file=args.vehicle, force=args.force, reports=args.reports, progress=progress)
+                         vehicle_file=args.vehicle, force=args.force, reports=args.reports,
+                         progress=False if args.no_progress or args.json else None)
     counts = {status: sum(o["status"] == status for o in outcomes) for status in ("ok", "skipped", "failed")}
     summary = {"out": args.out, "bags": len(outcomes), **counts, "windows": sum(o["windows"] for o in outcomes),
                "messages": sum(o["messages"] for o in outcomes),
@@ -43,7 +45,8 @@ def register(sub: Any) -> None:
     p.add_argument("paths", nargs="+", metavar="BAG_OR_DIR", help="bags, or folders searched for bags")
     p.add_argument("-o", "--out", required=True, help="the dataset folder (new, empty, or an earlier batch's)")
     add_params_options(p)
-    p.add_argument("--vehicle", metavar="FILE", help="replay each bag as this vehicle's graph (a row per wheel and window)")
+    p.add_argument("--vehicle", metavar="FILE", help="replay the bags holding this vehicle's ranger tracks as its graph (a row per wheel and "
+                   "window); the others as one wheel")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://HOST:PORT); default: a local cluster")
     p.add_argument("--workers", type=number("--workers", 1, 1024), default=None,
                    help="worker processes of the local cluster (default: one per core)")

@@ -166,7 +166,7 @@ def client_for(scheduler: str | None, workers: int | None) -> tuple[Any, Callabl
     if scheduler:
         try:
             client = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError) as exc:
+        except (OSError, TimeoutError, ValueError) as exc:  # ValueError: not an address at all
             raise RoughtracError(f"no Dask scheduler at {scheduler}: {exc}") from None
         return client, client.close
     n = workers or os.cpu_count() or 1
@@ -182,27 +182,33 @@ def client_for(scheduler: str | None, workers: int | None) -> tuple[Any, Callabl
 
 def run_batch(paths: list[str], out: str, values: dict[str, Any], scheduler: str | None = None, workers: int | None = None,
               vehicle_file: str | None = None, force: bool = False, reports: bool = False,
-              progress: Progress | None = None, task: Callable[..., dict[str, Any]] | None = None) -> list[dict[str, Any]]:
+              progress: bool | None = None, task: Callable[..., dict[str, Any]] | None = None) -> list[dict[str, Any]]:
     """Replay every bag of ``paths`` into the dataset ``out``; every bag's outcome (``task``: a
     module-level function taking process_bag's arguments, which the workers can import)."""
     from distributed import as_completed
 
     bags = find_bags(paths)
-    root = dataset.prepare(out)
+    vehicle = None
+    if vehicle_file:
+        from ..vehicle import load_vehicle
+
+        load_vehicle(vehicle_file)  # a bad file is one line here, not a failure of every bag
+        vehicle = str(Path(vehicle_file).resolve())
+    dataset.check_output(out)  # refused before a cluster starts; created once one is there
     inputs = [Path(p) for p in paths]
-    vehicle = str(Path(vehicle_file).resolve()) if vehicle_file else None
     client, close = client_for(scheduler, workers)
-    progress = progress or Progress(len(bags))
+    bar = Progress(len(bags), enabled=progress)
     outcomes = []
     try:
+        root = dataset.prepare(out)
         futures = [client.submit(task or process_bag, str(bag.resolve()), str(root.resolve()), values, vehicle_of(bag, inputs),
                                  vehicle, force, reports, key=f"roughtrac-bag-{dataset.bag_id(bag)}", pure=False)
                    for bag in bags]
         for future in as_completed(futures):
             outcome = future.result()
             outcomes.append(outcome)
-            progress.update(outcome)
+            bar.update(outcome)
     finally:
-        progress.close()
+        bar.close()
         close()
     return sorted(outcomes, key=lambda o: o["bag"])

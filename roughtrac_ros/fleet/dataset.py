@@ -55,18 +55,24 @@ def params_digest(values: dict[str, Any], vehicle_file: str | None) -> str:
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
+def check_output(out: str | Path) -> Path:
+    """Refuse ``out`` unless it is new, an empty folder, or a dataset (creating nothing)."""
+    root = Path(out)
+    if root.exists():
+        if not root.is_dir():
+            raise RoughtracError(f"batch output {root} exists and is not a folder")
+        if not (root / MARKER).exists() and any(root.iterdir()):
+            raise RoughtracError(f"batch output {root} is a folder that is not a roughtrac batch dataset: "
+                                 "give a new or empty folder, or an earlier batch's")
+    return root
+
+
 def prepare(out: str | Path) -> Path:
     """Create (or check) the dataset folder ``out``: refuse a folder that is neither empty nor one."""
     from .. import __version__
 
-    root = Path(out)
+    root = check_output(out)
     marker = root / MARKER
-    if root.exists():
-        if not root.is_dir():
-            raise RoughtracError(f"batch output {root} exists and is not a folder")
-        if not marker.exists() and any(root.iterdir()):
-            raise RoughtracError(f"batch output {root} is a folder that is not a roughtrac batch dataset: "
-                                 "give a new or empty folder, or an earlier batch's")
     for table in TABLES:
         (root / table).mkdir(parents=True, exist_ok=True)
     if not marker.exists():

@@ -8,9 +8,8 @@ fixed length are handed out for a Welch PSD each. Pure numpy: the node only feed
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -26,7 +25,9 @@ class Window:
     stamp: float
     speed: float  # mean speed over the window [m/s]
     spacing: float  # mean distance between the raw samples [m]: what the ranger really resolved
-    travelled: float = 0.0  # distance [m] at the window's end since the stream began (across restarts)
+    # Distance [m] at the window's end: the profiles since the stream began, end to end (the length
+    # of a gap between them is not known).
+    travelled: float = 0.0
 
 
 class ProfileStream:
@@ -86,9 +87,7 @@ class ProfileStream:
             p = k * self.dx
             if p >= x1:
                 self._grid.append(h1)
-            elif p < x0:
-                self._grid.append(h0)
-            elif p == x0:
+            elif p <= x0:
                 self._grid.append(h0)
             else:
                 value = slope * (p - x0) + h0
