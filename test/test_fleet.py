@@ -135,6 +135,9 @@ def test_a_second_batch_skips_the_bags_done_unless_forced_or_changed(fleet, tmp_
     assert outcome["status"] == "ok"
     (outcome,) = batch.run_batch([str(one)], str(out), defaults(), workers=1)  # back as the others were
     assert outcome["status"] == "ok"
+    # A vehicle file does not apply to a single-wheel bag, so it does not make the bag's result another.
+    (outcome,) = batch.run_batch([str(one)], str(out), defaults(), workers=1, vehicle_file=str(VEHICLE))
+    assert outcome["status"] == "skipped"
 
 
 def test_an_interrupted_bag_leaves_no_part_of_itself(tmp_path, monkeypatch):

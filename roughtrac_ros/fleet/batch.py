@@ -76,10 +76,10 @@ def process_bag(bag: str, out: str, values: dict[str, Any], vehicle: str, vehicl
     start = time.perf_counter()
     try:
         fp = dataset.fingerprint(bag)
+        vehicle_file = vehicle_for(bag, vehicle_file)  # the parameters are those of the graph the bag replays as
         params = dataset.params_digest(values, vehicle_file)
         if not force and dataset.done(root, ident, fp, params):
             return {"bag": bag, "status": "skipped", "messages": 0, "seconds": 0.0, "windows": 0}
-        vehicle_file = vehicle_for(bag, vehicle_file)
         rows, summary = bag_rows(bag, values, vehicle, vehicle_file)
         for row in rows:
             row["bag_id"] = ident

@@ -41,7 +41,7 @@ def _plots(windows: dict[str, list[Any]], by: str) -> tuple[str, str]:
     iri = np.asarray(windows["iri"], dtype=float)
     invalid = np.asarray([v == "invalid" for v in windows["validity"]])
     fig, ax = plt.subplots(figsize=(7.5, 4.0), dpi=100)
-    offsets = np.linspace(-0.3, 0.3, max(len(names), 1))
+    offsets = np.linspace(-0.3, 0.3, len(names)) if len(names) > 1 else np.zeros(1)  # side by side within a class
     position = np.array([CLASSES.index(c) if c in CLASSES else -1 for c in classes], dtype=float)
     shifted = position.copy()
     for k, name in enumerate(names):
