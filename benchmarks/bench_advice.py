@@ -11,25 +11,32 @@ from timing import median_time
 from roughtrac_ros import pipeline
 from roughtrac_ros.model import FrequencyBand, OperatingPoint, PowerLawRoad, predict
 from roughtrac_ros.model.advice import PRESSURE_POINTS, SLIPS, advise, road_of_frame
+from roughtrac_ros.model.validity import assess
 
 PRESSURES = (80e3, 310.3e3)
 
 
-def scalar_advice(road, op) -> tuple[float, float]:
-    """The same search, one predict() per grid point."""
-    slip = max(SLIPS, key=lambda s: predict(road, OperatingPoint(op.pressure, op.speed, float(s))).eta_n)
-    pressure = max(np.linspace(*PRESSURES, PRESSURE_POINTS), key=lambda p: predict(road, OperatingPoint(float(p), op.speed, op.slip)).eta_n)
-    return float(slip), float(pressure)
+def scalar_advice(road, op) -> tuple[float | None, float | None]:
+    """The same search, one predict() and one verdict per grid point (an invalid point is never advised)."""
+    def best(points, at):
+        scored = [(float(x), predict(road, at(float(x)))) for x in points]
+        valid = [(x, p.eta_n) for x, p in scored if assess(p).verdict != "invalid"]
+        return max(valid, key=lambda v: v[1])[0] if valid else None
 
-
+    slip = best(SLIPS, lambda s: OperatingPoint(op.pressure, op.speed, s))
+    pressure = best(np.linspace(*PRESSURES, PRESSURE_POINTS), lambda p: OperatingPoint(p, op.speed, op.slip))
+    return slip, pressure
 
 
 def main() -> int:
     op = OperatingPoint(137.9e3, 4.0, 0.2)
-    frame = pipeline.profile_frame(pipeline.analytic_road_info(PowerLawRoad(5e-5, 1.8)), op.speed, FrequencyBand(), (0, 0), 0)
+    # An ISO class C road (Gd(n0) 256e-6 m³, w = 2): rougher ones lift the wheel off at every
+    # pressure at 4 m/s, and an advice that may recommend nothing measures nothing.
+    frame = pipeline.profile_frame(pipeline.analytic_road_info(PowerLawRoad(2.56e-6, 2.0)), op.speed, FrequencyBand(), (0, 0), 0)
     road, band = road_of_frame(frame.axis, frame.values["psd_y1"], frame.header["road_go"], frame.header["road_n"], op.speed)
     a = advise(road, op, PRESSURES, band=band)
     assert (a.optimum_slip, a.best_pressure) == scalar_advice(road, op), "the baseline must find the same advice"
+    assert a.optimum_slip is not None and a.best_pressure is not None, "the case must have valid points to advise"
     vec = median_time(lambda: advise(road, op, PRESSURES, band=band), 50)
     loop = median_time(lambda: scalar_advice(road, op), 3)
     print("roughtrac advice benchmark (median; this machine, this run)")
