@@ -129,6 +129,9 @@ PROFILE = {
 TRACK = {
     "track_offset": Spec(0.0, "distance of this wheel behind its track's ranger [m]: it meets the profile track_offset/V later "
                               "(a vehicle's rear wheels)", 0.0, 100.0),
+    "input_margin": Spec(0.0, "how long after its wheel meets the road a profile frame is held, so that the pressure and joint "
+                              "readings stamped up to then have arrived from other processes [s]; 0 = none (a vehicle's "
+                              "wheels: 0.25)", 0.0, 5.0),
 }
 VEHICLE = {
     "wheels": Spec((), "the driven wheels (their namespaces) whose traction/state the vehicle node combines (read at start)"),

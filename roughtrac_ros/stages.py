@@ -347,23 +347,28 @@ class TrackDelay:
     later: the frame is held that long and stamped with the time the wheel reaches its road, so
     the wheel's own pressure, speed and torque at that time are the ones its chain uses.
 
-    It is released ``MARGIN`` after that time: the readings stamped up to it (a tyre pressure,
-    a joint state) travel on their own topics, and on a loaded machine or across processes they
-    may arrive a little after the clock passed their stamp. Waiting for them makes the chain pick
-    the same readings live as offline."""
+    It is released ``margin`` [s] after that time: the readings stamped up to it (a tyre
+    pressure, a joint state) travel on their own topics, and on a loaded machine or across
+    processes they may arrive a little after the clock passed their stamp. Waiting for them makes
+    the chain pick the same readings live as offline (a vehicle's wheels, vehicle.INPUT_MARGIN);
+    without an offset or a margin a frame goes on at once."""
 
     MAX_HELD = 1000  # frames: a clock that stopped must not hold memory without bound
-    MARGIN = 0.25  # s: well beyond the delivery delay of a sensor reading, well below a window hop
 
-    def __init__(self, offset: float) -> None:
-        self.offset = float(offset)
+    def __init__(self, offset: float, margin: float = 0.0) -> None:
+        self.offset, self.margin = float(offset), float(margin)
         self.held: collections.deque[tuple[int, Frame]] = collections.deque()
         self.dropped = 0
         self._now = -math.inf
 
+    @property
+    def holds(self) -> bool:
+        """Whether frames wait here (and a timer must release them)."""
+        return self.offset > 0.0 or self.margin > 0.0
+
     def hold(self, frame: Frame) -> list[Frame]:
         """The frames ready now: ``frame`` itself for a wheel at the ranger, else none."""
-        if self.offset <= 0.0:
+        if not self.holds:
             return [frame]
         h = frame.header
         due = int(h["stamp_sec"]) * 1_000_000_000 + int(h["stamp_nanosec"]) + round(self.offset / h["speed"] * 1e9)
@@ -377,7 +382,7 @@ class TrackDelay:
         return []
 
     def release(self, now: float) -> list[Frame]:
-        """The held frames whose wheel reached their road MARGIN before ``now`` [s], in order."""
+        """The held frames whose wheel reached their road ``margin`` before ``now`` [s], in order."""
         if not self.held:
             self._now = now
             return []  # every message of a replay asks: most find nothing held
@@ -385,7 +390,7 @@ class TrackDelay:
             self.held.clear()  # the clock jumped back (a looped replay): those roads are not ahead any more
         self._now = now
         out = []
-        limit = round((now - self.MARGIN) * 1e9)
+        limit = round((now - self.margin) * 1e9)
         while self.held and self.held[0][0] <= limit:
             out.append(self.held.popleft()[1])
         return out
@@ -397,7 +402,8 @@ class EnvelopeStage:
     def __init__(self, config: TyreConfig, warn: Warn = lambda _: None) -> None:
         self.config = config
         self.pressure = Freshness("tyre_pressure", "inflation_pressure", warn)
-        self.delay = TrackDelay(config.values.get("track_offset", 0.0))  # read at start: the node's timer depends on it
+        # Read at start: the node's release timer depends on them.
+        self.delay = TrackDelay(config.values.get("track_offset", 0.0), config.values.get("input_margin", 0.0))
 
     def apply(self, config: TyreConfig) -> None:
         """Adopt new parameters."""

@@ -135,7 +135,10 @@ def parse_vehicle(data: Any, source: str = "<vehicle>", base: Path | None = None
     return VehicleSpec(str(top["name"]), tracks, tuple(wheels), dict(parameters), source)
 
 
-WHEEL_PARAMETERS = ("tyre_file", "tyre_mass", "wheel_joint", "track_offset", "source")
+WHEEL_PARAMETERS = ("tyre_file", "tyre_mass", "wheel_joint", "track_offset", "input_margin", "source")
+# A vehicle's wheels run in processes (or threads) of their own, fed by one vehicle stack: each
+# wheel's frame waits this long for the readings stamped before it (stages.TrackDelay).
+INPUT_MARGIN = 0.25
 
 
 def _number(source: str, value: Any, key: str) -> float:
@@ -170,7 +173,7 @@ def track_values(spec: VehicleSpec, base: dict[str, Any]) -> dict[str, Any]:
 def wheel_values(spec: VehicleSpec, wheel: WheelSpec, base: dict[str, Any]) -> dict[str, Any]:
     """Parameters of a wheel's chain."""
     return base | spec.parameters | {"source": "range", "tyre_file": wheel.tyre_file, "tyre_mass": wheel.load / GRAVITY,
-                                     "wheel_joint": wheel.joint, "track_offset": wheel.offset}
+                                     "wheel_joint": wheel.joint, "track_offset": wheel.offset, "input_margin": INPUT_MARGIN}
 
 
 @dataclass(frozen=True)
@@ -190,7 +193,7 @@ def node_plan(spec: VehicleSpec) -> list[NodePlan]:
                       (("range", f"/{topic.lstrip('/')}"), ("odom", "/odom"))) for track, topic in spec.tracks.items()]
     for w in spec.driven:
         values = spec.parameters | {"tyre_file": w.tyre_file, "tyre_mass": w.load / GRAVITY, "wheel_joint": w.joint,
-                                    "track_offset": w.offset}
+                                    "track_offset": w.offset, "input_margin": INPUT_MARGIN}
         plans.append(NodePlan("enveloping_filter", w.name, values, (("roughness/profile_psd", f"/{w.track}/roughness/profile_psd"),)))
         plans.append(NodePlan("tyre_response", w.name, values, ()))
         plans.append(NodePlan("efficiency_estimator", w.name, values, (("odom", "/odom"), ("joint_states", "/joint_states"))))

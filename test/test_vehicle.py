@@ -89,17 +89,21 @@ def test_the_vehicle_eta_n_is_the_power_weighted_mean_of_the_wheels():
 
 
 def test_a_rear_wheel_meets_the_road_offset_over_v_later():
-    delay = TrackDelay(2.6)
+    delay = TrackDelay(2.6, margin=0.25)
     header = frames.new_header(stamp_sec=100.0, stamp_nanosec=0.0, speed=2.0)
     frame = frames.table_frame("profile_psd", header, np.array([0.1, 0.2]), psd_y1=np.array([1e-5, 1e-6]))
     # 2.6 m at 2 m/s: the wheel is there at 101.3 s, and the frame leaves once the readings
-    # stamped up to then have had TrackDelay.MARGIN to arrive.
-    assert delay.hold(frame) == [] and delay.release(101.29 + TrackDelay.MARGIN) == []
-    (out,) = delay.release(101.3 + TrackDelay.MARGIN)
+    # stamped up to then have had the margin to arrive.
+    assert delay.hold(frame) == [] and delay.release(101.54) == []
+    (out,) = delay.release(101.55)
     assert out.stamp == (101, 300_000_000) and out.header["sequence"] == frame.header["sequence"]
     delay.hold(frame)
     assert delay.release(50.0) == [] and not delay.held  # the clock jumped back: the road is not ahead any more
-    assert TrackDelay(0.0).hold(frame) == [frame]
+    assert TrackDelay(0.0).hold(frame) == [frame]  # the single-wheel graph: no wait at all
+    front = TrackDelay(0.0, margin=0.25)  # a vehicle's front wheel: its own stamp, 0.25 s later
+    assert front.hold(frame) == [] and front.release(100.24) == []
+    (out,) = front.release(100.25)
+    assert out.stamp == (100, 0)
 
 
 def test_the_vehicle_stage_ticks_on_every_wheels_latest_state_and_skips_a_silent_one(offline):

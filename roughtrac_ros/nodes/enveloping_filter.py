@@ -39,6 +39,8 @@ class EnvelopingFilterLogic(NodeLogic):
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
         if self.stage is not None and float(values["track_offset"]) != self.stage.delay.offset:
             raise RoughtracError(f"track_offset is read at start ({self.stage.delay.offset:g} m): restart the node to change it")
+        if self.stage is not None and float(values["input_margin"]) != self.stage.delay.margin:
+            raise RoughtracError(f"input_margin is read at start ({self.stage.delay.margin:g} s): restart the node to change it")
         return {"_config": TyreConfig.build(values, self._live_pressures())}
 
     def _live_pressures(self) -> tuple[float, ...]:
@@ -56,7 +58,7 @@ class EnvelopingFilterLogic(NodeLogic):
         self.pub = self.publisher(Float64MultiArray, topic("enveloped_psd"))
         self.subscription(Float64MultiArray, topic("profile_psd"), self._on_frame, frames=True)
         self.subscription(FluidPressure, "tyre_pressure", self._on_pressure, SENSOR_QOS)
-        if self.stage.delay.offset > 0.0:
+        if self.stage.delay.holds:
             self.timer(RELEASE_PERIOD, self._release_due, "track delay")
 
     def _on_pressure(self, msg: FluidPressure) -> None:
