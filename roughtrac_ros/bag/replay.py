@@ -337,6 +337,11 @@ class _Run:
     wall_seconds: float
     output: Path | None
 
+    def record(self, result: Any) -> None:
+        """Copy these figures into a ReplayResult or VehicleResult."""
+        result.messages, result.bag_seconds, result.wall_seconds, result.output = (self.messages, self.bag_seconds,
+                                                                                  self.wall_seconds, self.output)
+
 
 def _drive(bag: str | Path, topics: dict[str, str | None], required: list[str], out: str | Path | None, overwrite: bool,
            progress: bool | None, take: Callable[[str, int, Any], list[tuple[str, Frame]]],
@@ -394,8 +399,7 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
                            f"cover one window_length ({values['window_length']:g} m) of travel, or were all rejected "
                            f"({chain.profile.dropped_readings} out of range, {dict(chain.rejected) or 'none'} dropped)")
 
-    run = _drive(bag, {t: INPUT_TYPES[t] for t in Chain.TOPICS}, ["range"], out, overwrite, progress, take, check)
-    result.messages, result.bag_seconds, result.wall_seconds, result.output = run.messages, run.bag_seconds, run.wall_seconds, run.output
+    _drive(bag, {t: INPUT_TYPES[t] for t in Chain.TOPICS}, ["range"], out, overwrite, progress, take, check).record(result)
     result.rejected = chain.rejected
     result.dropped_readings = chain.profile.dropped_readings
     return result
@@ -475,8 +479,7 @@ def replay_vehicle(bag: str | Path, out: str | Path | None, values: dict[str, An
                            f"({', '.join(chain.range_topics)}) do not cover one window_length of travel before every "
                            f"driven wheel reaches it, or the wheels' states were refused ({dict(chain.all_rejected) or 'none'})")
 
-    run = _drive(bag, chain.topics, list(chain.range_topics), out, overwrite, progress, take, check)
-    result.messages, result.bag_seconds, result.wall_seconds, result.output = run.messages, run.bag_seconds, run.wall_seconds, run.output
+    _drive(bag, chain.topics, list(chain.range_topics), out, overwrite, progress, take, check).record(result)
     result.rejected = chain.all_rejected
     result.ticks_skipped = chain.vehicle.skipped
     return result
