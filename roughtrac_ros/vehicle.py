@@ -23,6 +23,7 @@ from typing import Any
 from . import frames
 from .frames import Frame
 from .model.errors import RoughtracError
+from .model.text_file import read_yaml
 from .model.tyre import GRAVITY
 from .model.vehicle import WheelTraction, vehicle_traction
 from .stages import Ticker
@@ -139,6 +140,7 @@ WHEEL_PARAMETERS = ("tyre_file", "tyre_mass", "wheel_joint", "track_offset", "in
 # A vehicle's wheels run in processes (or threads) of their own, fed by one vehicle stack: each
 # wheel's frame waits this long for the readings stamped before it (stages.TrackDelay).
 INPUT_MARGIN = 0.25
+MAX_BYTES = 1 << 20  # a vehicle file of more is not one
 
 
 def _number(source: str, value: Any, key: str) -> float:
@@ -149,19 +151,8 @@ def _number(source: str, value: Any, key: str) -> float:
 
 def load_vehicle(path: str | Path) -> VehicleSpec:
     """Read a vehicle file (YAML); tyre files in it are relative to its folder."""
-    import yaml
-
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise RoughtracError(f"vehicle file {p}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RoughtracError(f"vehicle file {p}: cannot be read ({exc.__class__.__name__})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError:
-        raise RoughtracError(f"vehicle file {p}: not valid YAML") from None
+    data = read_yaml(p, "vehicle file", MAX_BYTES)
     return parse_vehicle(data, str(p), p.resolve().parent)
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import RoughtracError
+from .text_file import read_text
 
 MAX_BYTES = 64 << 20
 MAX_ROWS = 2_000_000
@@ -18,14 +19,7 @@ MAX_ROWS = 2_000_000
 def read_columns(path: str | Path, columns: tuple[str, ...], what: str) -> dict[str, np.ndarray]:
     """The named ``columns`` of the CSV at ``path`` (others ignored), as float arrays."""
     p = Path(path)
-    try:
-        if p.stat().st_size > MAX_BYTES:
-            raise RoughtracError(f"{what} {p}: larger than {MAX_BYTES >> 20} MiB")
-        text = p.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise RoughtracError(f"{what} {p}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RoughtracError(f"{what} {p}: cannot be read ({exc.__class__.__name__})") from None
+    text = read_text(p, what, MAX_BYTES, encoding="utf-8-sig")
     lines = [(i + 1, line) for i, line in enumerate(text.splitlines()) if line.strip() and not line.lstrip().startswith("#")]
     if not lines:
         raise RoughtracError(f"{what} {p}: empty (expected a header {','.join(columns)} and rows of numbers)")

@@ -16,6 +16,7 @@ from typing import Any
 from .envelope import EnvelopeTable
 from .errors import RoughtracError
 from .limits import check
+from .text_file import read_yaml
 from .tyre import Tyre
 from .tyre_laws import Law, LinearLaw, LogLaw, TableLaw, check_positive
 
@@ -159,23 +160,8 @@ def _envelope(r: _Reader, node: Any) -> EnvelopeTable:
 
 def load_tyre(path: str | Path) -> Tyre:
     """Read a tyre file (YAML)."""
-    import yaml
-
     p = Path(path)
-    try:
-        if p.stat().st_size > MAX_BYTES:
-            raise RoughtracError(f"tyre file {p}: larger than {MAX_BYTES >> 10} KiB, not a tyre file")
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise RoughtracError(f"tyre file {p}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RoughtracError(f"tyre file {p}: cannot be read ({exc.__class__.__name__})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise RoughtracError(f"tyre file {p}: not valid YAML{where}") from None
+    data = read_yaml(p, "tyre file", MAX_BYTES)
     return parse_tyre(data, str(p))
 
 
