@@ -27,30 +27,26 @@ def copy(tmp_path: Path, name: str) -> Path:
     return Path(shutil.copytree(BAGS / name, tmp_path / name))
 
 
-def ranges_deleted(tmp_path: Path) -> Path:
+def sqlite_edited(tmp_path: Path, statement: str) -> Path:
+    """A copy of the sqlite3 sample with one SQL statement run on its storage."""
     bag = copy(tmp_path, SQLITE)
     db = sqlite3.connect(next(bag.glob("*.db3")))
-    db.execute("DELETE FROM messages WHERE topic_id = (SELECT id FROM topics WHERE name = '/range')")
+    db.execute(statement)
     db.commit()
     db.close()
     return bag
+
+
+def ranges_deleted(tmp_path: Path) -> Path:
+    return sqlite_edited(tmp_path, "DELETE FROM messages WHERE topic_id = (SELECT id FROM topics WHERE name = '/range')")
 
 
 def type_changed_in_storage(tmp_path: Path) -> Path:
-    bag = copy(tmp_path, SQLITE)
-    db = sqlite3.connect(next(bag.glob("*.db3")))
-    db.execute("UPDATE topics SET type = 'std_msgs/msg/Float32' WHERE name = '/range'")
-    db.commit()
-    db.close()
-    return bag
+    return sqlite_edited(tmp_path, "UPDATE topics SET type = 'std_msgs/msg/Float32' WHERE name = '/range'")
 
 
 def all_duplicated(tmp_path: Path) -> Path:
-    bag = copy(tmp_path, SQLITE)
-    db = sqlite3.connect(next(bag.glob("*.db3")))
-    db.execute("INSERT INTO messages (topic_id, timestamp, data) SELECT topic_id, timestamp, data FROM messages")
-    db.commit()
-    db.close()
+    bag = sqlite_edited(tmp_path, "INSERT INTO messages (topic_id, timestamp, data) SELECT topic_id, timestamp, data FROM messages")
     meta = bag / "metadata.yaml"  # even with metadata.yaml's counts doubled to match
     text = meta.read_text()
     for count in sorted({int(c) for c in __import__("re").findall(r"message_count: (\d+)", text)}, reverse=True):
@@ -99,12 +95,8 @@ def test_damaged_bags_are_one_line_and_exit_2(tmp_path, capsys, case):
 
 
 def test_a_replay_without_a_window_is_an_error(tmp_path):
-    bag = copy(tmp_path, SQLITE)
-    db = sqlite3.connect(next(bag.glob("*.db3")))
-    db.execute("DELETE FROM messages WHERE topic_id = (SELECT id FROM topics WHERE name = '/range') AND timestamp > "
-               "(SELECT MIN(timestamp) + 2000000000 FROM messages)")  # two seconds of ranger: 6 m, no 20 m window
-    db.commit()
-    db.close()
+    bag = sqlite_edited(tmp_path, "DELETE FROM messages WHERE topic_id = (SELECT id FROM topics WHERE name = '/range') AND "
+                                  "timestamp > (SELECT MIN(timestamp) + 2000000000 FROM messages)")  # 2 s of ranger: 6 m, no 20 m window
     meta = bag / "metadata.yaml"
     kept = sqlite3.connect(next(bag.glob("*.db3"))).execute(
         "SELECT count(*) FROM messages WHERE topic_id = (SELECT id FROM topics WHERE name = '/range')").fetchone()[0]
