@@ -299,3 +299,14 @@ def test_chunks_that_overlap_in_time_still_read_in_time_order(tmp_path):
     assert [t for t, _ in got] == sorted(1_000_000 + t for t in times)
     at_1400 = [k for t, k in got if t == 1_000_000 + 1400]
     assert at_1400 == [700, 1299, 1300]  # equal times: in the order written
+
+
+def test_a_held_profile_frame_replays_to_the_same_numbers(replays):
+    """input_margin holds each window before the wheel's chain takes it: later, not different
+    (this replay once failed with a KeyError, the held frame arriving without its profile)."""
+    name = "rough1_34kPa_3mps"
+    held = replay_offline(BAGS / name, None, defaults() | {"input_margin": 0.5})
+    plain = replays[name].estimates
+    assert [e.state.values for e in held.estimates] == [e.state.values for e in plain]
+    assert all(h.time > p.time for h, p in zip(held.estimates, plain))  # each came 0.5 s of bag time later
+    assert all(h.profile.header["sequence"] == h.state.header["sequence"] for h in held.estimates)

@@ -379,16 +379,18 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
     """Run the chain over ``bag``; write frames and estimates to ``out`` (MCAP) unless None."""
     chain = Chain(values)
     result = ReplayResult()
+    profile: list[Frame] = []  # the latest profile window (a held one, track_offset or input_margin, goes on later)
 
     def take(topic: str, time_ns: int, msg: Any) -> list[tuple[str, Frame]]:
         produced = chain.feed(topic, msg, time_ns * 1e-9)
         if produced:
             by_topic = dict(produced)
+            if "roughness/profile_psd" in by_topic:
+                profile[:] = [by_topic["roughness/profile_psd"]]
             state = by_topic.get("traction/state")
             if state is not None:
                 result.estimates.append(Estimate(time_ns, int(state.header["sequence"]), state.field("eta_n"), state,
-                                                 by_topic.get("traction/advice"), by_topic["roughness/profile_psd"],
-                                                 chain.efficiency.validity))
+                                                 by_topic.get("traction/advice"), profile[0], chain.efficiency.validity))
             result.measured += [f for t, f in produced if t == "traction/measured_state"]
             result.iri += [f for t, f in produced if t == "roughness/iri"]
         return produced
