@@ -12,6 +12,8 @@ import struct
 from collections.abc import Callable
 from typing import Any
 
+from ..model.inertial import NO_ORIENTATION
+
 LITTLE_ENDIAN_CDR = (b"\x00\x01", b"\x00\x03")  # CDR_LE, PL_CDR_LE
 _I32 = struct.Struct("<i")
 _U32 = struct.Struct("<I")
@@ -49,7 +51,8 @@ def _after_header(body: memoryview) -> int:
 class Reading:
     """The fields of one message the graph reads, flat; ``stamp`` is the header stamp [s]."""
 
-    __slots__ = ("stamp", "range", "min_range", "max_range", "vx", "vy", "name", "velocity", "effort", "fluid_pressure", "force_x")
+    __slots__ = ("stamp", "range", "min_range", "max_range", "vx", "vy", "name", "velocity", "effort", "fluid_pressure", "force_x",
+                 "force", "orientation")
     stamp: float
     range: float
     min_range: float
@@ -61,6 +64,8 @@ class Reading:
     effort: list[float]
     fluid_pressure: float
     force_x: float
+    force: tuple[float, float, float]  # an IMU's specific force [m/s²]
+    orientation: tuple[float, float, float, float] | None  # an IMU's (x, y, z, w), None if it gives none
 
     def __init__(self, stamp: float, **fields: Any) -> None:
         self.stamp = stamp
@@ -145,6 +150,23 @@ def read_wrench_stamped(data: bytes) -> Reading:
     return r
 
 
+_F64x37 = struct.Struct("<37d")
+
+
+def read_imu(data: bytes) -> Reading:
+    """sensor_msgs/msg/Imu: orientation (when given), linear_acceleration [m/s²]."""
+    sec, nanosec, size = _HEAD.unpack_from(data, 4)
+    pos = 16 + size
+    pos += -(pos - 4) % 8
+    d = _F64x37.unpack_from(data, pos)  # orientation 4, its covariance 9, angular velocity 3 + 9, acceleration 3 + 9
+    _ends_at(data, pos + 8 * 37)
+    r = _new(Reading)
+    r.stamp = sec + nanosec * 1e-9
+    r.orientation = None if d[4] == NO_ORIENTATION else (d[0], d[1], d[2], d[3])
+    r.force = (d[25], d[26], d[27])
+    return r
+
+
 def flat(topic: str, msg: Any) -> Reading:
     """A Reading from a fully deserialised message (the slow path) of one of the graph's inputs."""
     if isinstance(msg, Reading):
@@ -158,6 +180,10 @@ def flat(topic: str, msg: Any) -> Reading:
         return Reading(stamp, name=list(msg.name), velocity=list(msg.velocity), effort=list(msg.effort))
     if topic == "drawbar":
         return Reading(stamp, force_x=msg.wrench.force.x)
+    if topic == "imu":
+        q, a = msg.orientation, msg.linear_acceleration
+        given = float(msg.orientation_covariance[0]) != NO_ORIENTATION
+        return Reading(stamp, orientation=(q.x, q.y, q.z, q.w) if given else None, force=(a.x, a.y, a.z))
     return Reading(stamp, fluid_pressure=msg.fluid_pressure)
 
 
@@ -167,6 +193,7 @@ READERS: dict[str, Callable[[bytes], Any]] = {
     "sensor_msgs/msg/JointState": read_joint_state,
     "sensor_msgs/msg/FluidPressure": read_fluid_pressure,
     "geometry_msgs/msg/WrenchStamped": read_wrench_stamped,
+    "sensor_msgs/msg/Imu": read_imu,
 }
 
 

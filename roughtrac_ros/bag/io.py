@@ -41,6 +41,7 @@ INPUT_TYPES = {
     "joint_states": "sensor_msgs/msg/JointState",
     "tyre_pressure": "sensor_msgs/msg/FluidPressure",
     "drawbar": "geometry_msgs/msg/WrenchStamped",
+    "imu": "sensor_msgs/msg/Imu",
 }
 
 

@@ -86,6 +86,7 @@ class ReplayResult:
     output: Path | None = None
     unproven: str = ""  # why the bag's integrity cannot be proven by checksums ('' if it can)
     range_readings_lost: int = 0  # gaps in the ranger's stamps (graph.timing.ReadingGaps)
+    mount: dict[str, Any] = field(default_factory=dict)  # how the ranger's heights were taken (ProfileStage.mount_values)
 
     def summary(self) -> dict[str, Any]:
         """Road class, η_n mean and range, throughput."""
@@ -109,7 +110,7 @@ class ReplayResult:
                                  "reasons": e.validity.reasons if e.validity is not None else ""}
                                 for e, v in zip(self.estimates, verdicts) if v == "invalid"],
             "rejected": dict(self.rejected), "out_of_range_readings": self.dropped_readings,
-            "integrity_warning": self.unproven, "range_readings_lost": self.range_readings_lost,
+            "integrity_warning": self.unproven, "range_readings_lost": self.range_readings_lost, "mount": self.mount,
             "bag_seconds": self.bag_seconds, "wall_seconds": self.wall_seconds,
             "real_time_factor": self.bag_seconds / self.wall_seconds if self.wall_seconds > 0 else math.inf,
             "messages_per_second": self.messages / self.wall_seconds if self.wall_seconds > 0 else math.inf,
@@ -206,7 +207,7 @@ class Chain:
         self.envelope, self.response, self.efficiency = self.wheel.envelope, self.wheel.response, self.wheel.efficiency
         self.rejected = self.wheel.rejected
 
-    TOPICS = ("range", "odom", "tyre_pressure", "joint_states", "drawbar")  # what the graph subscribes to
+    TOPICS = ("range", "odom", "tyre_pressure", "joint_states", "drawbar", "imu")  # what the graph subscribes to
 
     def feed(self, topic: str, msg: Any, now: float) -> list[tuple[str, Frame]]:
         """One input message (a cdr.Reading or a full message) at time ``now`` [s]; the frames it
@@ -221,6 +222,8 @@ class Chain:
                         out += [("roughness/profile_psd", frame)] + self._downstream(frame, now)
                     else:
                         out.append((frames.layout(name).topic, frame))
+            elif topic == "imu":
+                self.profile.on_imu(r.stamp, r.force, r.orientation, now)
             else:
                 if topic == "odom":
                     self.profile.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
@@ -239,7 +242,7 @@ class VehicleChain:
 
     def __init__(self, spec: VehicleSpec, values: dict[str, Any]) -> None:
         self.spec = spec
-        self.tracks = {name: ProfileStage(ProfileConfig.build(track_values(spec, values))) for name in spec.tracks}
+        self.tracks = {name: ProfileStage(ProfileConfig.build(track_values(spec, name, values))) for name in spec.tracks}
         self.wheels = {w.name: WheelChain(wheel_values(spec, w, values), f"{w.name}/") for w in spec.driven}
         v = values | spec.parameters
         self.vehicle = VehicleStage(tuple(self.wheels), v["vehicle_rate"], v["vehicle_max_age"])
@@ -250,7 +253,7 @@ class VehicleChain:
     def topics(self) -> dict[str, str | None]:
         """The input topics (as a bag holds them, without the leading /) and their types."""
         out: dict[str, str | None] = {t: INPUT_TYPES["range"] for t in self.range_topics}
-        out |= {"odom": INPUT_TYPES["odom"], "joint_states": INPUT_TYPES["joint_states"]}
+        out |= {"odom": INPUT_TYPES["odom"], "joint_states": INPUT_TYPES["joint_states"], "imu": INPUT_TYPES["imu"]}
         for w in self.wheels:
             out |= {f"{w}/tyre_pressure": INPUT_TYPES["tyre_pressure"], f"{w}/drawbar": INPUT_TYPES["drawbar"]}
         return out
@@ -271,6 +274,9 @@ class VehicleChain:
                         for w in self.spec.driven:
                             if w.track == track:
                                 out += self.wheels[w.name].on_profile(frame, now)
+            elif topic == "imu":
+                for profile in self.tracks.values():
+                    profile.on_imu(r.stamp, r.force, r.orientation, now)
             elif topic in ("odom", "joint_states"):
                 if topic == "odom":
                     for profile in self.tracks.values():
@@ -427,6 +433,7 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
     result.rejected = chain.rejected
     result.dropped_readings = chain.profile.dropped_readings
     result.range_readings_lost = chain.profile.gaps.lost
+    result.mount = chain.profile.mount_values()
     return result
 
 
@@ -445,6 +452,13 @@ class VehicleResult:
     bag_seconds: float = 0.0
     output: Path | None = None
     unproven: str = ""  # why the bag's integrity cannot be proven by checksums ('' if it can)
+    mounts: dict[str, dict[str, Any]] = field(default_factory=dict)  # per track (ProfileStage.mount_values)
+
+    @property
+    def mount(self) -> str:
+        """inertial or fixed when every track's is, else mixed."""
+        kinds = {m["mount"] for m in self.mounts.values()}
+        return kinds.pop() if len(kinds) == 1 else "mixed"
 
     def summary(self) -> dict[str, Any]:
         """Per wheel and for the vehicle: windows, η_n mean and range, verdicts; throughput."""
@@ -462,7 +476,7 @@ class VehicleResult:
                        for name, r in self.wheels.items()},
             "iri_mean": {track: float(np.mean([f.field("iri") for f in frames_])) if frames_ else None
                          for track, frames_ in self.iri.items()},
-            "rejected": dict(self.rejected), "integrity_warning": self.unproven,
+            "rejected": dict(self.rejected), "integrity_warning": self.unproven, "mount": self.mounts,
             "bag_seconds": self.bag_seconds, "wall_seconds": self.wall_seconds,
             "real_time_factor": self.bag_seconds / self.wall_seconds if self.wall_seconds > 0 else math.inf,
         }
@@ -513,4 +527,5 @@ def replay_vehicle(bag: str | Path, out: str | Path | None, values: dict[str, An
     _drive(bag, chain.topics, list(chain.range_topics), out, overwrite, progress, take, check).record(result)
     result.rejected = chain.all_rejected
     result.ticks_skipped = chain.vehicle.skipped
+    result.mounts = {track: stage.mount_values() for track, stage in chain.tracks.items()}
     return result

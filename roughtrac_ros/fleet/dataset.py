@@ -69,7 +69,7 @@ _BAG = (
     ("eta_n_min", "float", "1"), ("eta_n_max", "float", "1"), ("measured_eta_n_mean", "float", "1"),
     ("vehicle_eta_n_mean", "float", "1"), ("iri_mean", "float", "m/km"), ("invalid_share", "float", "1"),
     ("pressure_mean", "float", "Pa"), ("speed_mean", "float", "m/s"), ("integrity_warning", "str", ""),
-    ("fingerprint", "str", ""), ("params", "str", ""), ("roughtrac", "str", ""),
+    ("mount", "str", ""), ("fingerprint", "str", ""), ("params", "str", ""), ("roughtrac", "str", ""),
     ("windows_file", "str", ""), ("windows_digest", "str", ""), ("vehicles_file", "str", ""),
     ("vehicles_digest", "str", ""), ("written", "time", "ns"),
 )

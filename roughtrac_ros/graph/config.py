@@ -132,6 +132,18 @@ PROFILE = {
     "fit_low": Spec(0.0, "low edge of the Go, n fit band [c/m]; 0 = automatic", 0.0, 100.0),
     "fit_high": Spec(0.0, "high edge of the Go, n fit band [c/m]; 0 = automatic", 0.0, 1000.0),
 }
+# The ranger on a moving body (model/inertial.py): the IMU beside it says how the body moves.
+INERTIAL = {
+    "use_imu": Spec(True, "take the ranger's own height from the imu topic when it is there (inertial profiling); "
+                          "false = the ranger is fixed at a constant height, as on the thesis's rig"),
+    "imu_lever_x": Spec(0.0, "the ranger's position from the IMU along the body's x (forward) [m]", -100.0, 100.0),
+    "imu_lever_y": Spec(0.0, "the ranger's position from the IMU along the body's y (left) [m]", -100.0, 100.0),
+    "imu_lever_z": Spec(0.0, "the ranger's position from the IMU along the body's z (up) [m]", -100.0, 100.0),
+    "imu_cutoff_wavelength": Spec(0.0, "the longest road wavelength the inertial profile keeps: its high-pass cutoff [m]; "
+                                       "0 = window_length", 0.0, 1e4),
+    "imu_accel_range": Spec(16.0 * 9.80665, "the IMU's measuring range: a reading at or beyond it on any axis is saturated [m/s^2]",
+                            1.0, 1e4),
+}
 
 TRACK = {
     "track_offset": Spec(0.0, "distance of this wheel behind its track's ranger [m]: it meets the profile track_offset/V later "
@@ -146,7 +158,7 @@ VEHICLE = {
     "vehicle_max_age": Spec(5.0, "a wheel's latest state older than this at a tick leaves the tick without a vehicle state [s]",
                             0.1, 3600.0),
 }
-ALL = TYRE | ENVELOPE | BAND | COMMON | OPERATING | PROFILE | TRACK | VEHICLE
+ALL = TYRE | ENVELOPE | BAND | COMMON | OPERATING | PROFILE | INERTIAL | TRACK | VEHICLE
 
 
 # Parameters that only mean something together: each pair must hold low < high wherever both are

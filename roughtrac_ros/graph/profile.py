@@ -18,6 +18,7 @@ import numpy as np
 from ..model import iso8608
 from ..model.content_band import LEAKAGE_RATIO, NoContent, Spectrum, profile_spectrum
 from ..model.errors import RoughtracError, positive
+from ..model.inertial import InertialMount, InertialProfiler, Quaternion, unit_quaternion, vertical_acceleration
 from ..model.iri import IriSegment, IriStream
 from ..model.limits import LIMITS
 from ..model.octave import band_means, fixed_slope_level
@@ -235,6 +236,13 @@ class ProfileConfig:
             profile = (heights, dx)
         return cls(values=dict(values), band=band, road_info=road_info, profile=profile, fit_band=fit_band)
 
+    @property
+    def mount(self) -> InertialMount:
+        """Where the ranger sits from the IMU, and the inertial profile's cutoff."""
+        v = self.values
+        return InertialMount((v["imu_lever_x"], v["imu_lever_y"], v["imu_lever_z"]),
+                             v["imu_cutoff_wavelength"] or v["window_length"])
+
 
 def _generate(road: Road, values: dict[str, Any]) -> tuple[np.ndarray, float]:
     dx = values["grid_dx"]
@@ -253,10 +261,44 @@ def odom_speed(speed: float) -> float:
     return abs(float(speed))
 
 
+FIXED_MOUNT = ("fixed mount: no imu, so the ranger is taken to hang at a constant height, as on the thesis's rig; "
+               "on a vehicle's sprung body its bounce reads as road")
+
+
+class ImuHealth:
+    """What the IMU has done: samples, their rate from their stamps, saturated and refused ones."""
+
+    RATE_SPAN = 100  # stamps over which the rate is measured
+
+    def __init__(self) -> None:
+        self.samples = 0
+        self.saturated = 0
+        self.last_seen: float | None = None  # receive time [s] of the newest sample
+        self.stamps: collections.deque[float] = collections.deque(maxlen=self.RATE_SPAN)
+
+    def see(self, stamp: float, now: float) -> None:
+        """A sample stamped ``stamp`` [s] arrived at ``now`` [s]."""
+        self.samples += 1
+        self.last_seen = now
+        self.stamps.append(stamp)
+
+    @property
+    def rate(self) -> float:
+        """Samples per second [Hz] over the recent stamps (0 before two)."""
+        if len(self.stamps) < 2 or self.stamps[-1] <= self.stamps[0]:
+            return 0.0
+        return (len(self.stamps) - 1) / (self.stamps[-1] - self.stamps[0])
+
+    def stale(self, now: float, timeout: float) -> bool:
+        """Whether no sample arrived in the last ``timeout`` [s] (or none ever)."""
+        return self.last_seen is None or now - self.last_seen > timeout
+
+
 class ProfileStage:
     """profile_publisher's logic: road windows → profile PSD frames."""
 
     def __init__(self, config: ProfileConfig, warn: Warn = lambda _: None) -> None:
+        self.warn = warn
         self.odom = Freshness("odom", "speed", warn)
         self.sequence = 0
         self.iri_sequence = 0
@@ -264,6 +306,9 @@ class ProfileStage:
         self.gaps = ReadingGaps("range", warn)
         self.info: RoadInfo | None = None
         self.iri_history: collections.deque[IriSegment] = collections.deque(maxlen=100)
+        self.imu = ImuHealth()
+        self.mount_readings = collections.Counter[str]()  # ranger readings by how their height was taken
+        self.mode = ""  # the newest reading's: inertial, fixed or settling
         self.apply(config)
 
     def apply(self, config: ProfileConfig) -> None:
@@ -274,12 +319,68 @@ class ProfileStage:
             v = config.values
             self.stream = ProfileStream(v["grid_dx"], v["window_length"], v["window_overlap"])
             self.iri = IriStream(v["grid_dx"], v["iri_segment"])
+        if old is None or old.mount != config.mount or old.values["stale_timeout"] != config.values["stale_timeout"]:
+            self.inertial = InertialProfiler(config.mount, config.values["stale_timeout"])
         self.config = config
         self.cursor = 0.0
 
     def on_odom(self, speed: float, now: float, stamp: float = 0.0) -> None:
         """Odometry speed [m/s] stamped ``stamp`` [s], received at ``now``."""
         self.odom.update(odom_speed(speed), now, stamp)
+
+    def on_imu(self, stamp: float, force: tuple[float, float, float], orientation: Quaternion | None, now: float) -> None:
+        """One IMU sample: stamp [s], specific force [m/s²] in its frame (REP 145: +g up at rest)
+        and its orientation (None when the IMU gives none), received at ``now`` [s]."""
+        if not all(math.isfinite(c) for c in force):
+            raise RoughtracError(f"imu linear_acceleration {force!r} is not finite")
+        self.imu.see(stamp, now)
+        if max(abs(c) for c in force) >= self.config.values["imu_accel_range"]:
+            self.imu.saturated += 1
+            if self.imu.saturated == 1:
+                self.warn(f"imu: saturated at t = {stamp:.3f} s (|a| ≥ imu_accel_range "
+                          f"{self.config.values['imu_accel_range']:g} m/s²): the body's height is wrong while it lasts")
+        q = None if orientation is None else unit_quaternion(orientation)
+        speed, _ = self.speed(now, stamp)
+        self.inertial.on_imu(stamp, vertical_acceleration(force, q), q, speed)
+
+    @property
+    def mount(self) -> str:
+        """How the ranger's heights have been taken: inertial, fixed, or mixed (some of each)."""
+        inertial, fixed = self.mount_readings["inertial"], self.mount_readings["fixed"]
+        return "mixed" if inertial and fixed else "inertial" if inertial else "fixed"
+
+    def mount_values(self) -> dict[str, Any]:
+        """How the ranger's heights were taken, and the IMU's health, for a summary or /diagnostics."""
+        n = self.mount_readings
+        out: dict[str, Any] = {"mount": self.mount, "readings_inertial": n["inertial"], "readings_fixed": n["fixed"],
+                               "readings_settling": n["settling"], "imu_samples": self.imu.samples}
+        if self.mount != "inertial":
+            out["mount_note"] = FIXED_MOUNT if not self.imu.samples else (
+                "fixed mount: use_imu is false, so the imu is not used" if not self.config.values["use_imu"]
+                else "mixed mount: the imu was stale for some readings, whose profile assumed a fixed mount")
+        if self.imu.samples:
+            out |= {"imu_rate_hz": self.imu.rate, "imu_saturated": self.imu.saturated, "imu_restarts": self.inertial.restarts,
+                    "imu_cutoff_wavelength_m": self.config.mount.cutoff_wavelength}
+        return out
+
+    def _height(self, stamp: float, value: float) -> float | None:
+        """The road's height [m] under a valid ranger reading, or None while the IMU's filter settles.
+        A change between inertial and fixed heights starts a fresh profile: a window is one or the other."""
+        use = self.config.values["use_imu"] and self.imu.samples > 0
+        if use and self.inertial.fresh(stamp):
+            mode = "inertial" if self.inertial.settled(stamp) else "settling"
+        else:
+            mode = "fixed"
+            if use and self.mode == "inertial":
+                self.warn(f"imu: no sample within {self.config.values['stale_timeout']:g} s of the ranger at t = {stamp:.3f} s: "
+                          "the profile restarts on a fixed mount")
+        if mode != self.mode and self.mode:
+            self.stream.restart()
+        self.mode = mode
+        self.mount_readings[mode] += 1
+        if mode == "settling":
+            return None
+        return self.inertial.height(stamp, value) if mode == "inertial" else -value  # a downward ranger: farther is lower
 
     def speed(self, now: float, at: float | None = None) -> tuple[float, str]:
         """Speed [m/s] from odom (as it was at ``at``) if fresh, else the parameter."""
@@ -295,7 +396,12 @@ class ProfileStage:
             return []
         speed, _ = self.speed(now, stamp)
         resets = self.stream.resets
-        window = self.stream.add(stamp, -value, speed)  # a downward ranger: farther ground is lower
+        height = self._height(stamp, value)
+        if height is None:
+            if self.stream.resets != resets:
+                self.iri.reset()
+            return []
+        window = self.stream.add(stamp, height, speed)
         if self.stream.resets != resets:
             self.iri.reset()  # a gap in the profile: the segment under way is lost, not bridged
         # The grid heights wait in the stream until they complete a segment (a reset drops them

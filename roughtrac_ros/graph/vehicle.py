@@ -16,7 +16,7 @@ import collections
 import difflib
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -60,6 +60,7 @@ class VehicleSpec:
     wheels: tuple[WheelSpec, ...]
     parameters: dict[str, Any]  # for every node
     source: str = ""
+    levers: dict[str, tuple[float, float, float]] = field(default_factory=dict)  # track → its ranger from the IMU [m]
 
     @property
     def driven(self) -> tuple[WheelSpec, ...]:
@@ -95,12 +96,21 @@ def parse_vehicle(data: Any, source: str = "<vehicle>", base: Path | None = None
     tracks_node = top["tracks"]
     if not isinstance(tracks_node, dict) or not tracks_node:
         raise _fail(source, "tracks", "must map each track's name to {range: <ranger topic>}")
-    tracks = {}
+    tracks: dict[str, str] = {}
+    levers: dict[str, tuple[float, float, float]] = {}
     for name, spec in tracks_node.items():
         if not isinstance(name, str) or not NAME.fullmatch(name):
             raise _fail(source, f"tracks.{name}", "a track's name must be a ROS name token (a-z, 0-9, _)")
-        spec = _keys(source, spec or {}, f"tracks.{name}", ("range",), ())
+        spec = _keys(source, spec or {}, f"tracks.{name}", ("range", "imu_lever_arm"), ())
         tracks[name] = str(spec.get("range", f"{name}/range"))
+        if "imu_lever_arm" in spec:
+            arm = spec["imu_lever_arm"]
+            if not isinstance(arm, list) or len(arm) != 3:
+                raise _fail(source, f"tracks.{name}.imu_lever_arm", f"must be [x, y, z] in metres from the IMU, got {arm!r}")
+            xyz = tuple(_number(source, c, f"tracks.{name}.imu_lever_arm") for c in arm)
+            if any(abs(c) > 100.0 for c in xyz):
+                raise _fail(source, f"tracks.{name}.imu_lever_arm", "must be within ±100 m of the IMU")
+            levers[name] = (xyz[0], xyz[1], xyz[2])
     wheels_node = top["wheels"]
     if not isinstance(wheels_node, list) or not wheels_node or len(wheels_node) > MAX_WHEELS:
         raise _fail(source, "wheels", f"must be a list of 1 to {MAX_WHEELS} wheels")
@@ -154,7 +164,7 @@ def parse_vehicle(data: Any, source: str = "<vehicle>", base: Path | None = None
         check_set(defaults() | parameters)
     except RoughtracError as exc:
         raise _fail(source, "parameters", str(exc)) from None
-    return VehicleSpec(printable(str(top["name"])), tracks, tuple(wheels), dict(parameters), source)
+    return VehicleSpec(printable(str(top["name"])), tracks, tuple(wheels), dict(parameters), source, levers)
 
 
 def _suspension(source: str, key: str, node: Any, load: float) -> QuarterCar:
@@ -179,7 +189,7 @@ def _suspension(source: str, key: str, node: Any, load: float) -> QuarterCar:
 
 
 WHEEL_PARAMETERS = ("tyre_file", "tyre_mass", "wheel_joint", "track_offset", "input_margin", "source", "sprung_mass",
-                    "unsprung_mass", "suspension_stiffness", "suspension_damping")
+                    "unsprung_mass", "suspension_stiffness", "suspension_damping", "imu_lever_x", "imu_lever_y", "imu_lever_z")
 # A vehicle's wheels run in processes (or threads) of their own, fed by one vehicle stack: each
 # wheel's frame waits this long for the readings stamped before it (timing.TrackDelay).
 INPUT_MARGIN = 0.25
@@ -199,9 +209,15 @@ def load_vehicle(path: str | Path) -> VehicleSpec:
     return parse_vehicle(data, str(p), p.resolve().parent)
 
 
-def track_values(spec: VehicleSpec, base: dict[str, Any]) -> dict[str, Any]:
+def track_parameters(spec: VehicleSpec, track: str) -> dict[str, Any]:
+    """What the vehicle file sets for a track's profile source: a ranger, where it sits from the IMU."""
+    x, y, z = spec.levers.get(track, (0.0, 0.0, 0.0))
+    return {"source": "range", "imu_lever_x": x, "imu_lever_y": y, "imu_lever_z": z}
+
+
+def track_values(spec: VehicleSpec, track: str, base: dict[str, Any]) -> dict[str, Any]:
     """Parameters of a track's profile source."""
-    return base | spec.parameters | {"source": "range"}
+    return base | spec.parameters | track_parameters(spec, track)
 
 
 def wheel_parameters(wheel: WheelSpec) -> dict[str, Any]:
@@ -236,8 +252,8 @@ class NodePlan:
 
 def node_plan(spec: VehicleSpec) -> list[NodePlan]:
     """Every node of the vehicle graph, profile sources first and the vehicle node last."""
-    plans = [NodePlan("profile_publisher", track, spec.parameters | {"source": "range"},
-                      (("range", f"/{topic.lstrip('/')}"), ("odom", "/odom"))) for track, topic in spec.tracks.items()]
+    plans = [NodePlan("profile_publisher", track, spec.parameters | track_parameters(spec, track),
+                      (("range", f"/{topic.lstrip('/')}"), ("odom", "/odom"), ("imu", "/imu"))) for track, topic in spec.tracks.items()]
     for w in spec.driven:
         values = spec.parameters | wheel_parameters(w)
         plans.append(NodePlan("enveloping_filter", w.name, values, (("roughness/profile_psd", f"/{w.track}/roughness/profile_psd"),)))

@@ -24,6 +24,7 @@ class Ride:
     crew_acceleration: np.ndarray
     dynamic_load: np.ndarray
     tyre_deflection: np.ndarray
+    body_height: np.ndarray  # z_s [m] from its static position
 
 
 def drive(car: QuarterCar, tyre_stiffness: float, tyre_damping: float, road: np.ndarray, dt: float) -> Ride:
@@ -42,12 +43,12 @@ def drive(car: QuarterCar, tyre_stiffness: float, tyre_damping: float, road: np.
     t = np.arange(road.size) * dt
     slope = np.gradient(road, dt)
     crew = 2 if car.seat is not None else 0
-    # outputs: body and crew accelerations (rows of ẍ), the tyre's deflection y2 − z_u
-    cmat = np.vstack([a[n + 0], a[n + crew], -np.eye(2 * n)[1]])
-    dmat = np.vstack([b[n + 0], b[n + crew], (1.0, 0.0)])
+    # outputs: body and crew accelerations (rows of ẍ), the tyre's deflection y2 − z_u, the body's height z_s
+    cmat = np.vstack([a[n + 0], a[n + crew], -np.eye(2 * n)[1], np.eye(2 * n)[0]])
+    dmat = np.vstack([b[n + 0], b[n + crew], (1.0, 0.0), (0.0, 0.0)])
     _, y, _ = signal.lsim(signal.StateSpace(a, b, cmat, dmat), np.column_stack([road, slope]), t)
     keep = t >= SETTLE
     deflection = y[keep, 2]
     deflection_rate = np.gradient(deflection, dt)
     load = tyre_stiffness * deflection + tyre_damping * deflection_rate
-    return Ride(t[keep], y[keep, 0], y[keep, 1], load, deflection)
+    return Ride(t[keep], y[keep, 0], y[keep, 1], load, deflection, y[keep, 3])

@@ -58,6 +58,12 @@ class ProfileStream:
         self._next_grid = 0  # index of the next grid height to hand out (take_grid)
         self._grid: list[float] = []
 
+    def restart(self) -> None:
+        """Start a fresh profile now (the heights after this do not continue the ones before)."""
+        if self._t:
+            self.resets += 1
+            self._clear()
+
     @property
     def grid_waiting(self) -> int:
         """How many grid heights take_grid would hand out now."""

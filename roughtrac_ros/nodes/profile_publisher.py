@@ -2,7 +2,8 @@
 
 Sources (parameter ``source``): ``synthetic`` (an ISO class, Go/n or a sine, as its exact PSD or
 as a generated profile measured window by window), ``file`` (a CSV/NPY profile driven over at
-the current speed) and ``range`` (a downward ranger on ``range`` with speed from ``odom``).
+the current speed) and ``range`` (a downward ranger on ``range`` with speed from ``odom``, its
+own height from ``imu`` when that is published: inertial profiling, model/inertial.py).
 The logic is roughtrac_ros.graph.profile.ProfileStage; this is its rclpy adapter.
 """
 
@@ -18,11 +19,12 @@ import sys
 from typing import Any
 
 from nav_msgs.msg import Odometry
-from sensor_msgs.msg import Range
+from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64MultiArray
 
 from ..graph import frames
 from ..graph.profile import ProfileConfig, ProfileStage, iso_letter
+from ..model.inertial import NO_ORIENTATION
 from .codec import encode
 from .common import (
     OK,
@@ -37,16 +39,17 @@ from .common import (
     stamp_of,
     topic,
 )
-from .params import BAND, COMMON, OPERATING, PROFILE
+from .params import BAND, COMMON, INERTIAL, OPERATING, PROFILE
 
 
 class ProfilePublisherLogic(NodeLogic[ProfileStage, ProfileConfig]):
     """Publishes profile PSD frames from a synthetic road, a profile file or a live ranger."""
 
     NAME = "profile_publisher"
-    PARAMETERS = PROFILE | BAND | COMMON | {"speed": OPERATING["speed"]}
+    PARAMETERS = PROFILE | INERTIAL | BAND | COMMON | {"speed": OPERATING["speed"]}
     _source_timer: Any = None
     _range_sub: Any = None
+    _imu_sub: Any = None
     pub: Any = None
 
     def build(self, values: dict[str, Any]) -> dict[str, Any]:
@@ -75,15 +78,22 @@ class ProfilePublisherLogic(NodeLogic[ProfileStage, ProfileConfig]):
             self._source_timer = None
         if self.p["source"] != "range":
             self._source_timer = self.timer(1.0 / self.p["publish_rate"], self._on_timer, "profile window")
-            if self._range_sub is not None:
-                self.drop(self._range_sub)
-                self._range_sub = None
+            for name in ("_range_sub", "_imu_sub"):
+                if getattr(self, name) is not None:
+                    self.drop(getattr(self, name))
+                    setattr(self, name, None)
         elif self._range_sub is None:
             self._range_sub = self.subscription(Range, "range", self._on_range, RANGE_QOS)
+            self._imu_sub = self.subscription(Imu, "imu", self._on_imu, RANGE_QOS)
 
     def _release(self) -> None:
         super()._release()
-        self._source_timer = self._range_sub = self.pub = None
+        self._source_timer = self._range_sub = self._imu_sub = self.pub = None
+
+    def _on_imu(self, msg: Imu) -> None:
+        q, a = msg.orientation, msg.linear_acceleration
+        given = msg.orientation_covariance[0] != NO_ORIENTATION
+        self.stage.on_imu(stamp_of(msg), (a.x, a.y, a.z), (q.x, q.y, q.z, q.w) if given else None, self.now())
 
     def _on_odom(self, msg: Odometry) -> None:
         v = msg.twist.twist.linear
@@ -121,11 +131,19 @@ class ProfilePublisherLogic(NodeLogic[ProfileStage, ProfileConfig]):
                 last = stage.iri_history[-1]
                 values |= {"iri_m_per_km": last.iri, "iri_segment_m": f"{last.start:.0f}..{last.end:.0f}",
                            "iri_mean_m_per_km": sum(s.iri for s in stage.iri_history) / len(stage.iri_history)}
+            values |= stage.mount_values()
+            values["imu_stale"] = stage.imu.samples > 0 and stage.imu.stale(self.now(), self.p["stale_timeout"])
         level, message = OK, "publishing"
         if stage.info is not None:
             values |= {"iso_class": iso_letter(stage.info.iso_class), "road_go_m3": stage.info.go,
                        "road_n": stage.info.n, "gd_n0_m3": stage.info.gd_n0}
             message = f"road class {iso_letter(stage.info.iso_class)}"
+        if self.p["source"] == "range":
+            message += "; " + ("inertial mount" if stage.imu.samples and self.p["use_imu"] else "fixed mount (no imu)")
+        if self.p["source"] == "range" and stage.imu.saturated:
+            level, message = WARN, f"imu saturated {stage.imu.saturated} time(s): the ranger's height is wrong while it lasts"
+        if self.p["source"] == "range" and values.get("imu_stale") and self.p["use_imu"]:
+            level, message = WARN, "imu stale: the profile assumes a fixed mount until it returns"
         if speed_source == "stale":
             level, message = WARN, "odom stale: using parameter speed"
         if self.p["source"] == "range" and stage.gaps.lost:

@@ -1,0 +1,273 @@
+"""Inertial profiling (model/inertial.py, README "Sensors"): the filter against lsim and closed
+forms, the geometry against rotation matrices, the stage's mounts, and the bouncing-body bags."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import signal
+from scipy.spatial.transform import Rotation
+
+from roughtrac_ros.graph.config import defaults
+from roughtrac_ros.graph.profile import FIXED_MOUNT, ProfileConfig, ProfileStage
+from roughtrac_ros.model.errors import RoughtracError
+from roughtrac_ros.model.inertial import (
+    ZETA,
+    DirectHighPass,
+    InertialMount,
+    InertialProfiler,
+    cutoff,
+    step,
+    unit_quaternion,
+    vertical_acceleration,
+    world_z,
+)
+
+
+def _high_pass(w: float) -> signal.StateSpace:
+    """H(s) = s²/(s² + √2 ω s + ω²), the filter docs/MODEL.md §10 states."""
+    return signal.StateSpace([[0, 1], [-w * w, -2 * ZETA * w]], [[0], [1]], [[-w * w, -2 * ZETA * w]], [[1]])
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(0.05, 20.0), st.floats(1e-4, 0.05), st.integers(0, 2**31 - 1))
+def test_a_section_step_is_lsim_with_an_input_linear_between_samples(w, dt, seed):
+    t = np.arange(400) * dt
+    u = np.random.default_rng(seed).normal(size=t.size)
+    section = signal.StateSpace([[0, 1], [-w * w, -2 * ZETA * w]], [[0], [1]], [[1, 0]], [[0]])
+    _, want, _ = signal.lsim(section, u, t)  # lsim holds the input linear between samples too
+    x1 = x2 = 0.0
+    got = [0.0]
+    for k in range(1, t.size):
+        x1, x2 = step(x1, x2, u[k - 1], u[k], dt, w)
+        got.append(x1)
+    assert np.max(np.abs(np.array(got) - want)) <= 1e-9 * np.max(np.abs(want))
+
+
+@pytest.mark.parametrize("f", [0.8, 1.5, 4.0])
+def test_twice_integrated_sine_acceleration_is_the_high_passed_sine(f):
+    """a = −A ω² sin ωt is the height A sin ωt; after settling the estimate is H(iω) of it."""
+    amplitude, speed, wavelength = 0.02, 5.0, 20.0
+    prof = InertialProfiler(InertialMount((0.0, 0.0, 0.0), wavelength), 0.5)
+    omega = 2 * math.pi * f
+    t = np.arange(0.0, 30.0, 1 / 200.0)
+    accel = -amplitude * omega**2 * np.sin(omega * t)
+    heights = []
+    for tk, ak in zip(t, accel):
+        prof.on_imu(float(tk), float(ak), None, speed)
+        heights.append(prof.body_height(float(tk)))
+    wc = cutoff(speed, wavelength)
+    gain = (1j * omega) ** 2 / ((1j * omega) ** 2 + 2 * ZETA * wc * 1j * omega + wc**2)
+    want = amplitude * np.abs(gain) * np.sin(omega * t + np.angle(gain))
+    late = t > 20.0
+    hold = (omega / 200.0) ** 2 / 12.0  # a sine held linear between samples integrates this much off
+    assert np.max(np.abs(np.array(heights)[late] - want[late])) < 1.5 * hold * amplitude
+
+
+def test_the_direct_section_is_the_high_pass_and_passes_no_constant():
+    w, t = 1.5, np.arange(0.0, 20.0, 0.004)
+    d = -0.5 + 0.01 * np.sin(9.0 * t) + 0.003 * np.sin(2.2 * t)
+    _, want, _ = signal.lsim(_high_pass(w), d + 0.5, t)  # the constant removed, then filtered from rest
+    f = DirectHighPass()
+    got = np.array([f.add(float(tk), float(dk), w) for tk, dk in zip(t, d)])
+    assert got[0] == 0.0  # the mounting height is no road
+    assert np.max(np.abs(got - want)) < 1e-12
+
+
+quaternions = st.tuples(*[st.floats(-1.0, 1.0)] * 4).filter(lambda q: sum(c * c for c in q) > 0.01)
+vectors = st.tuples(*[st.floats(-5.0, 5.0)] * 3)
+
+
+@given(quaternions, vectors)
+def test_world_z_is_the_third_row_of_the_rotation_matrix(q, v):
+    unit = unit_quaternion(q)
+    assert unit is not None
+    want = Rotation.from_quat(unit).as_matrix()[2] @ np.array(v)  # scipy's (x, y, z, w), as geometry_msgs
+    assert world_z(unit, v) == pytest.approx(want, abs=1e-12)
+
+
+def test_an_imu_at_rest_reads_no_acceleration_whatever_its_tilt():
+    for q in (None, (0.0, 0.0, 0.0, 1.0), tuple(Rotation.from_euler("xyz", [0.2, -0.3, 1.0]).as_quat())):
+        rot = Rotation.identity() if q is None else Rotation.from_quat(q)
+        force = tuple(rot.inv().apply([0.0, 0.0, 9.80665]))  # +g up, in the IMU's frame (REP 145)
+        assert vertical_acceleration(force, q) == pytest.approx(0.0, abs=1e-12)
+    assert unit_quaternion((0.0, 0.0, 0.0, 0.0)) is None  # an IMU that gives no orientation
+
+
+def test_a_bouncing_pitching_body_cancels_and_only_the_road_is_high_passed():
+    """The ranger on a body bouncing 2 cm at 1.4 Hz and pitching, IMU at 200 Hz and ranger at 250 Hz
+    (no noise): its heights are the high-passed road, the body gone to 1 % of its bounce."""
+    speed, wavelength, lever = 5.0, 20.0, (0.8, 0.1, -0.3)
+    wc = cutoff(speed, wavelength)
+    t = np.arange(0.0, 40.0, 1e-3)
+    body = 0.02 * np.sin(2 * math.pi * 1.4 * t) + 0.01 * np.sin(2 * math.pi * 0.9 * t + 1.0)
+    accel = -0.02 * (2 * math.pi * 1.4) ** 2 * np.sin(2 * math.pi * 1.4 * t) \
+        - 0.01 * (2 * math.pi * 0.9) ** 2 * np.sin(2 * math.pi * 0.9 * t + 1.0)
+    pitch = 0.01 * np.sin(2 * math.pi * 1.1 * t)
+    road = 0.01 * np.sin(2 * math.pi * speed * t / 3.0) + 0.004 * np.sin(2 * math.pi * speed * t / 0.7)
+    prof = InertialProfiler(InertialMount(lever, wavelength), 0.5)
+    imu_k, range_k = np.arange(0, t.size, 5), np.arange(0, t.size, 4)
+    events = sorted([(t[k], 0, k) for k in imu_k] + [(t[k], 1, k) for k in range_k])
+    heights, stamps = [], []
+    for tk, kind, k in events:
+        q = (0.0, math.sin(pitch[k] / 2), 0.0, math.cos(pitch[k] / 2))
+        if kind == 0:
+            force = tuple(Rotation.from_quat(q).inv().apply([0.0, 0.0, accel[k] + 9.80665]))
+            prof.on_imu(float(tk), vertical_acceleration(force, q), q, speed)
+        else:
+            ranger = 1.0 + body[k] + world_z(q, lever)
+            heights.append(prof.height(float(tk), (ranger - road[k]) / world_z(q, (0.0, 0.0, 1.0))))
+            stamps.append(tk)
+    stamps_a = np.array(stamps)
+    _, want, _ = signal.lsim(_high_pass(wc), road[range_k] - road[0], stamps_a)
+    late = stamps_a > 15.0
+    err = np.array(heights)[late] - want[late]
+    assert np.std(err) < 0.01 * np.std(body)
+    assert prof.settled(15.0) and not prof.settled(1.0)
+
+
+def _stage(**values):
+    return ProfileStage(ProfileConfig.build(defaults() | {"source": "range", "window_length": 20.0} | values))
+
+
+def _drive_stage(stage, seconds, imu_until=math.inf, speed=5.0, saturate_at=None):
+    """Feed a rough road under a still body: range at 250 Hz, IMU at 200 Hz until ``imu_until``."""
+    rng = np.random.default_rng(1)
+    events = sorted([(k / 250.0, "range") for k in range(int(seconds * 250))]
+                    + [(k / 200.0, "imu") for k in range(int(min(seconds, imu_until) * 200))])
+    for t, kind in events:
+        if kind == "imu":
+            force = (0.0, 0.0, 9.80665) if saturate_at is None or t < saturate_at else (0.0, 0.0, 400.0)
+            stage.on_imu(t, force, None, t)
+        else:
+            stage.on_odom(speed, t, t)
+            stage.on_range(t, 0.5 + rng.normal(0.0, 0.003), 0.05, 2.0, t)
+
+
+def test_without_an_imu_the_mount_is_fixed_and_says_so():
+    stage = _stage()
+    _drive_stage(stage, 6.0, imu_until=0.0)
+    m = stage.mount_values()
+    assert m["mount"] == "fixed" and m["mount_note"] == FIXED_MOUNT and m["imu_samples"] == 0
+    assert m["readings_fixed"] == 1500
+
+
+def test_with_an_imu_readings_wait_for_the_filter_then_are_inertial():
+    stage = _stage()
+    _drive_stage(stage, 8.0)
+    m = stage.mount_values()
+    settle = 4.0 / (ZETA * cutoff(5.0, 20.0))
+    assert m["mount"] == "inertial" and "mount_note" not in m
+    assert m["readings_settling"] == pytest.approx(settle * 250, abs=2)
+    assert m["imu_rate_hz"] == pytest.approx(200.0) and m["imu_saturated"] == 0
+    assert stage.stream.resets == 0  # settling readings never started a profile to restart
+
+
+def test_an_imu_that_stops_restarts_the_profile_on_a_fixed_mount_and_warns():
+    lines: list[str] = []
+    stage = ProfileStage(ProfileConfig.build(defaults() | {"source": "range"}), lines.append)
+    _drive_stage(stage, 12.0, imu_until=8.0)
+    m = stage.mount_values()
+    assert m["mount"] == "mixed" and "stale" in m["mount_note"]
+    assert stage.stream.resets == 1 and any("fixed mount" in line for line in lines)
+
+
+def test_use_imu_false_ignores_the_imu():
+    stage = _stage(use_imu=False)
+    _drive_stage(stage, 4.0)
+    m = stage.mount_values()
+    assert m["mount"] == "fixed" and "use_imu is false" in m["mount_note"] and m["readings_inertial"] == 0
+
+
+def test_saturation_is_counted_and_a_non_finite_imu_refused():
+    lines: list[str] = []
+    stage = ProfileStage(ProfileConfig.build(defaults() | {"source": "range"}), lines.append)
+    _drive_stage(stage, 4.0, saturate_at=3.0)
+    assert stage.imu.saturated == 200 and sum("saturated" in line for line in lines) == 1
+    with pytest.raises(RoughtracError, match="not finite"):
+        stage.on_imu(5.0, (0.0, float("nan"), 9.8), None, 5.0)
+
+
+def test_the_lever_arm_and_cutoff_are_validated():
+    with pytest.raises(RoughtracError, match="lever arm"):
+        InertialMount((0.0, float("inf"), 0.0), 20.0)
+    with pytest.raises(RoughtracError, match="cutoff wavelength"):
+        InertialMount((0.0, 0.0, 0.0), 0.0)
+    assert ProfileConfig.build(defaults() | {"imu_cutoff_wavelength": 35.0}).mount.cutoff_wavelength == 35.0
+    assert ProfileConfig.build(defaults() | {"window_length": 30.0}).mount.cutoff_wavelength == 30.0
+
+
+# ------------------------------------------------------------------------------- the sample bags
+pytest.importorskip("rosbags")
+
+from roughtrac_ros.bag.body_samples import BODY_RUNS, LEVER, simulate_body
+from roughtrac_ros.bag.replay import replay_offline
+from roughtrac_ros.graph.profile import measured_road_info
+from roughtrac_ros.model.iri import iri_segments
+
+BAGS = Path(__file__).resolve().parent.parent / "bags"
+
+INERTIAL = {"imu_lever_x": LEVER[0], "imu_lever_y": LEVER[1], "imu_lever_z": LEVER[2]}
+RANGE_RATE = 250.0
+
+
+def _truth(run, start_reading: int) -> tuple[float, float]:
+    """(median Gd(n0) of 20 m windows at ¾ overlap, IRI of the first 100 m) of the road under the
+    ranger from its reading ``start_reading`` on, as the bag's simulation made it."""
+    _, _, _, x, road = simulate_body(run)
+    x0 = LEVER[0] + run.speed * start_reading / RANGE_RATE
+    grid = np.arange(x0, LEVER[0] + run.speed * run.duration, 0.005)
+    heights = np.interp(grid, x, road)
+    gd = np.median([measured_road_info(heights[s:s + 4000], 0.005).gd_n0 for s in range(0, heights.size - 4000, 1000)])
+    return float(gd), iri_segments(road[x >= x0], x[1] - x[0])[0].iri
+
+
+@pytest.fixture(scope="module", params=BODY_RUNS, ids=lambda r: r.name)
+def body_run(request):
+    run = request.param
+    with_imu = replay_offline(BAGS / run.name, None, defaults() | INERTIAL, progress=False)
+    without = replay_offline(BAGS / run.name, None, defaults() | {"use_imu": False}, progress=False)
+    return run, with_imu, without
+
+
+def _gd(result) -> float:
+    return float(np.median([e.profile.header.gd_n0 for e in result.estimates]))
+
+
+def test_with_the_imu_the_bouncing_body_reads_the_road(body_run):
+    """Class, Gd(n0) and IRI of the road itself: Gd within 5 % of the same road's windows, IRI
+    within 5 % of its first 100 m (the 20 m high-pass takes a little of the IRI's long waves)."""
+    run, r, _ = body_run
+    s = r.summary()
+    assert s["mount"]["mount"] == "inertial" and s["mount"]["imu_restarts"] == 0
+    assert s["classes"] == {run.road_class: s["windows"]}
+    gd, iri = _truth(run, s["mount"]["readings_settling"])
+    assert _gd(r) == pytest.approx(gd, rel=0.05)
+    assert r.iri[0].field("iri") == pytest.approx(iri, rel=0.05)
+
+
+def test_without_the_imu_the_body_reads_as_road_and_the_summary_says_why(body_run):
+    run, _, r = body_run
+    s = r.summary()
+    assert s["mount"]["mount"] == "fixed" and "use_imu is false" in s["mount"]["mount_note"]
+    gd, iri = _truth(run, 0)  # a fixed mount's profile starts at the first reading
+    assert _gd(r) > 1.1 * gd  # the body's bounce reads as rougher road (measured: 1.12 to 1.53 ×)
+    assert r.iri[0].field("iri") > 1.2 * iri  # (measured: 1.29 to 1.89 ×)
+
+
+def test_the_cli_line_states_the_mount(capsys):
+    from roughtrac_ros.cli import main
+
+    assert main(["replay", str(BAGS / "body_classC_5mps"), "--no-output", "--no-progress", "-p", "imu_lever_x:=0.6",
+                 "-p", "imu_lever_z:=-0.2"]) == 0
+    out = capsys.readouterr()
+    assert "ranger mount: inertial (imu 200 Hz, 0 saturated, high-pass at 20 m" in out.out
+    assert main(["replay", str(BAGS / "rough1_34kPa_3mps"), "--no-output", "--no-progress", "--json"]) == 0
+    got = capsys.readouterr()
+    assert json.loads(got.out)["mount"]["mount_note"] == FIXED_MOUNT
