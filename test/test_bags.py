@@ -284,17 +284,18 @@ def test_bad_bags_one_line_and_exit_2(tmp_path, capsys, case):
 
 # ------------------------------------------------------------------------------- CDR fast path
 def test_fast_readers_agree_with_rosbags_on_the_samples():
-    with BagReader(BAGS / "change_classD") as bag:
-        checked = set()
-        for con, _, raw in bag.raw():
-            if con.msgtype not in cdr.READERS:
-                continue
-            topic = con.topic.lstrip("/")
-            fast, full = cdr.READERS[con.msgtype](raw), cdr.flat(topic, bag.deserialize(raw, con.msgtype))
-            for slot in cdr.Reading.__slots__:
-                assert getattr(fast, slot, None) == getattr(full, slot, None), (topic, slot)
-            checked.add(topic)
-    assert checked == {"range", "odom", "joint_states", "tyre_pressure", "drawbar"}
+    checked = set()
+    for name in ("change_classD", "body_classC_10mps"):
+        with BagReader(BAGS / name) as bag:
+            for con, _, raw in bag.raw():
+                if con.msgtype not in cdr.READERS:
+                    continue
+                topic = con.topic.lstrip("/")
+                fast, full = cdr.READERS[con.msgtype](raw), cdr.flat(topic, bag.deserialize(raw, con.msgtype))
+                for slot in cdr.Reading.__slots__:
+                    assert getattr(fast, slot, None) == getattr(full, slot, None), (topic, slot)
+                checked.add(topic)
+    assert checked == {"range", "odom", "joint_states", "tyre_pressure", "drawbar", "imu"}
 
 
 from hypothesis import given
@@ -319,6 +320,11 @@ def test_fast_readers_follow_cdr_alignment(frame_id, child, joints, value, vx):
                position=np.zeros(len(joints)), velocity=np.array([j[1] for j in joints]), effort=np.array([j[2] for j in joints]))
     got = cdr.read_joint_state(store.serialize_cdr(js, "sensor_msgs/msg/JointState"))
     assert got.name == [j[0] for j in joints] and got.velocity == [j[1] for j in joints] and got.effort == [j[2] for j in joints]
+    imu = build(store, "sensor_msgs/msg/Imu", header=header, orientation_covariance=np.full(9, -1.0 if value > 5 else 0.1))
+    imu.orientation.y, imu.orientation.w, imu.linear_acceleration.x, imu.linear_acceleration.z = vx / 100, 1.0, vx, value
+    got = cdr.read_imu(store.serialize_cdr(imu, "sensor_msgs/msg/Imu"))
+    assert got.force == (vx, 0.0, value) and got.stamp == 12 + 34e-9
+    assert got.orientation == (None if value > 5 else (0.0, vx / 100, 0.0, 1.0))
 
 
 def test_big_endian_data_goes_to_rosbags():

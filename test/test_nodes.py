@@ -300,3 +300,44 @@ def test_bad_sensor_messages_are_rejected_not_fatal(graph):
     probe.received["traction/state"].clear()
     wait_states(graph, probe, 2)
     assert states(probe)[-1].values["inflation_pressure"] == 137.9e3  # the bad pressure was not used
+
+
+def test_the_profile_publisher_takes_an_imu_and_reports_its_health(graph):
+    """Over DDS: imu at 200 Hz beside the ranger at 250 Hz, a still body; /diagnostics' values say
+    inertial, the IMU's rate and nothing saturated; without the imu they state the fixed mount."""
+    from sensor_msgs.msg import Imu
+
+    node = graph.add(ProfilePublisher, source="range", speed=5.0)
+    probe = Probe(graph.context)
+    graph.nodes.append(probe)
+    graph.executor.add_node(probe)
+    range_pub, imu_pub = probe.publisher(Range, "range", 100), probe.publisher(Imu, "imu", 100)
+    assert graph.spin_until(lambda: range_pub.get_subscription_count() > 0 and imu_pub.get_subscription_count() > 0, 5.0)
+    rng = np.random.default_rng(2)
+    t0 = 1000.0
+
+    def stamped(msg, when):
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(when), int(round((when % 1) * 1e9))
+        return msg
+
+    events = sorted([(k / 250.0, "range") for k in range(250 * 6)] + [(k / 200.0, "imu") for k in range(200 * 6)])
+    for i, (t, kind) in enumerate(events):
+        if kind == "imu":
+            msg = Imu()
+            msg.orientation_covariance[0] = -1.0  # no orientation: the IMU is taken as level
+            msg.linear_acceleration.z = 9.80665
+            imu_pub.publish(stamped(msg, t0 + t))
+        else:
+            msg = Range(radiation_type=Range.INFRARED, min_range=0.05, max_range=2.0, range=float(0.5 + rng.normal(0, 0.003)))
+            range_pub.publish(stamped(msg, t0 + t))
+        if i % 40 == 0:
+            graph.drain(80)
+    graph.spin_for(1.5)  # three stale_timeouts after the last sample
+    _, _, values = node.diagnostic_values()
+    # best effort: a loaded machine may drop a few of the 1200 samples, which the rate then shows
+    assert values["mount"] == "inertial" and values["imu_samples"] >= 1000, values
+    assert values["imu_rate_hz"] == pytest.approx(200.0, rel=0.1) and values["imu_saturated"] == 0
+    assert values["readings_settling"] > 0 and values["imu_stale"]  # it stopped more than stale_timeout ago
+    bare = graph.add(ProfilePublisher, source="range")
+    _, _, values = bare.diagnostic_values()
+    assert values["mount"] == "fixed" and "no imu" in values["mount_note"]

@@ -62,6 +62,10 @@ def _doc():
     (lambda d: d["wheels"][2].__setitem__("joint", ""), "wheels[2].joint: must name the wheel's joint in joint_states, got ''"),
     (lambda d: d["wheels"][2].__setitem__("joint", 7), "wheels[2].joint: must name the wheel's joint in joint_states, got 7"),
     (lambda d: d["wheels"][0].__setitem__("track", {"a": 1}), "wheels[0].track: {'a': 1} is not one of the tracks"),
+    (lambda d: d["tracks"]["left"].__setitem__("imu_lever_arm", [0.6, 0.0]), "tracks.left.imu_lever_arm: must be [x, y, z]"),
+    (lambda d: d["tracks"]["left"].__setitem__("imu_lever_arm", [0.6, "a", 0.0]), "tracks.left.imu_lever_arm: must be a number"),
+    (lambda d: d["tracks"]["right"].__setitem__("imu_lever_arm", [500.0, 0.0, 0.0]), "tracks.right.imu_lever_arm: must be within"),
+    (lambda d: d["parameters"].__setitem__("imu_lever_x", 1.0), "parameters.imu_lever_x: is set per wheel"),
 ])
 def test_a_bad_vehicle_file_is_one_line_naming_the_key(tmp_path, capsys, change, words):
     doc = _doc()
@@ -85,6 +89,24 @@ def test_the_plan_of_the_sample_vehicle():
     assert rear.parameters["track_offset"] == 3.2 and rear.parameters["tyre_mass"] == pytest.approx(250.0)
     assert ("roughness/profile_psd", "/right/roughness/profile_psd") in rear.remappings
     assert Path(rear.parameters["tyre_file"]).is_file()  # relative to the vehicle file's folder
+    left = next(p for p in plans if p.namespace == "left")
+    assert ("imu", "/imu") in left.remappings and ("odom", "/odom") in left.remappings  # one IMU for the body
+
+
+def test_a_track_sets_its_rangers_lever_arm_from_the_imu(tmp_path):
+    from roughtrac_ros.graph.config import defaults
+    from roughtrac_ros.graph.vehicle import track_values
+
+    doc = _doc()
+    doc["tracks"]["left"]["imu_lever_arm"] = [1.2, 0.7, -0.4]
+    path = tmp_path / "v.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    spec = load_vehicle(path)
+    left = track_values(spec, "left", defaults())
+    assert (left["imu_lever_x"], left["imu_lever_y"], left["imu_lever_z"]) == (1.2, 0.7, -0.4)
+    assert track_values(spec, "right", defaults())["imu_lever_y"] == 0.0
+    plan = next(p for p in node_plan(spec) if p.namespace == "left")
+    assert plan.parameters["imu_lever_y"] == 0.7
 
 
 # ---------------------------------------------------------------------------- the physics

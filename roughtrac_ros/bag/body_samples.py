@@ -25,8 +25,8 @@ from ..model.quarter_car import QuarterCar
 from ..model.quarter_car_sim import SETTLE, drive
 from ..model.traction import OperatingPoint
 from ..model.tyre import Tyre
-from .io import INPUT_TYPES, BagWriter, build
-from .samples import NOISE, RANGE_LIMITS, RATES, SENSOR_HEIGHT, START_NS, _ticks
+from .io import INPUT_TYPES, BagWriter
+from .samples import NOISE, RANGE_LIMITS, RATES, SENSOR_HEIGHT, Stamper, _ticks
 
 BODY = QuarterCar(260.0, 40.0, 25000.0, 1800.0)  # config/vehicle.yaml's front wheel: 300 kg on the tyre
 LEVER = (0.6, 0.0, -0.2)  # m: the ranger from the IMU (ahead, and below it)
@@ -99,16 +99,9 @@ def write_body_run(run: BodyRun, directory: Path, overwrite: bool = True) -> Pat
     rng = np.random.default_rng(run.seed)
     t_body, z_body, a_body, x_road, road = simulate_body(run)
     out = BagWriter(directory / run.name, "mcap", overwrite=overwrite, compress=True, command="sample")
-    store = out.store
+    stamper = Stamper(out.store)
+    make, header = stamper.make, stamper.header
     messages: list[tuple[int, int, str, Any]] = []
-
-    def make(msgtype: str, **fields: object) -> Any:
-        return build(store, msgtype, **fields)
-
-    def header(t: float, frame: str) -> tuple[Any, int]:
-        ns = START_NS + int(round(t * 1e9))
-        stamp = make("builtin_interfaces/msg/Time", sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-        return make("std_msgs/msg/Header", stamp=stamp, frame_id=frame), ns
 
     def pitch(t: float) -> float:
         return PITCH[0] * math.sin(2.0 * math.pi * PITCH[1] * t)
@@ -144,11 +137,7 @@ def write_body_run(run: BodyRun, directory: Path, overwrite: bool = True) -> Pat
     omega = float(run.speed / (state.rolling_radius * (1.0 - run.slip)))
     torque = float(op.drive_torque())
     for t in _ticks(0.0, run.duration, RATES["odom"]):
-        h, ns = header(t, "odom")
-        odom = make(INPUT_TYPES["odom"], header=h, child_frame_id="base_link")
-        odom.pose.pose.position.x = run.speed * t
-        odom.pose.pose.orientation.w = 1.0
-        odom.twist.twist.linear.x = run.speed * (1.0 + rng.normal(0.0, NOISE["speed"]))
+        ns, odom = stamper.odom(t, run.speed, rng)
         messages.append((ns, 0, "odom", odom))
     for t in _ticks(0.0, run.duration, RATES["joint_states"]):
         h, ns = header(t, "")

@@ -77,6 +77,33 @@ RUNS = (
 )
 
 
+class Stamper:
+    """Messages of one bag's type store, and headers stamped ``t`` seconds after START_NS."""
+
+    def __init__(self, store: Any) -> None:
+        self.store = store
+
+    def make(self, msgtype: str, **fields: object) -> Any:
+        """A message of ``msgtype`` with ``fields``."""
+        return build(self.store, msgtype, **fields)
+
+    def header(self, t: float, frame: str) -> tuple[Any, int]:
+        """(std_msgs/Header stamped at ``t`` [s], its time [ns])."""
+        ns = START_NS + int(round(t * 1e9))
+        stamp = self.make("builtin_interfaces/msg/Time", sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        return self.make("std_msgs/msg/Header", stamp=stamp, frame_id=frame), ns
+
+    def odom(self, t: float, speed: float, rng: np.random.Generator) -> tuple[int, Any]:
+        """(time [ns], nav_msgs/Odometry) of a vehicle at constant ``speed`` [m/s] from x = 0, its
+        twist with the speed's noise."""
+        hd, ns = self.header(t, "odom")
+        odom = self.make(INPUT_TYPES["odom"], header=hd, child_frame_id="base_link")
+        odom.pose.pose.position.x = speed * t
+        odom.pose.pose.orientation.w = 1.0
+        odom.twist.twist.linear.x = speed * (1.0 + rng.normal(0.0, NOISE["speed"]))
+        return ns, odom
+
+
 def _ticks(t0: float, t1: float, rate: float) -> np.ndarray:
     return np.arange(np.ceil(t0 * rate), np.ceil(t1 * rate)) / rate
 
@@ -199,16 +226,9 @@ def write_vehicle_run(run: VehicleRun, directory: Path, overwrite: bool = True) 
     road = SURFACES[run.surface]
     assert isinstance(road, PowerLawRoad)
     out = BagWriter(directory / run.name, "mcap", overwrite=overwrite, compress=True, command="sample")
-    store = out.store
+    stamper = Stamper(out.store)
+    make, header = stamper.make, stamper.header
     messages: list[tuple[int, int, str, str, object]] = []
-
-    def make(msgtype: str, **fields: object) -> Any:
-        return build(store, msgtype, **fields)
-
-    def header(t: float, frame: str) -> tuple[Any, int]:
-        ns = START_NS + int(round(t * 1e9))
-        stamp = make("builtin_interfaces/msg/Time", sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-        return make("std_msgs/msg/Header", stamp=stamp, frame_id=frame), ns
 
     dx = 0.002
     length = run.speed * (run.duration + 1.0) + 1.0
@@ -225,11 +245,7 @@ def write_vehicle_run(run: VehicleRun, directory: Path, overwrite: bool = True) 
                              make(INPUT_TYPES["range"], header=hd, radiation_type=0, field_of_view=0.1, min_range=RANGE_LIMITS[0],
                                   max_range=RANGE_LIMITS[1], range=float(r), variance=NOISE["range"] ** 2)))
     for t in _ticks(0.0, run.duration, RATES["odom"]):
-        hd, ns = header(t, "odom")
-        odom = make(INPUT_TYPES["odom"], header=hd, child_frame_id="base_link")
-        odom.pose.pose.position.x = run.speed * t
-        odom.pose.pose.orientation.w = 1.0
-        odom.twist.twist.linear.x = run.speed * (1.0 + rng.normal(0.0, NOISE["speed"]))
+        ns, odom = stamper.odom(t, run.speed, rng)
         messages.append((ns, 0, "odom", INPUT_TYPES["odom"], odom))
     omegas, torques = [], []
     for w in run.wheels:

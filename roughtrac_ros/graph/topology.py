@@ -6,7 +6,7 @@ from __future__ import annotations
 NODE_TOPICS: dict[str, dict[str, tuple[str, ...]]] = {
     "profile_publisher": {
         "publish": ("roughness/profile_psd", "roughness/iri"),
-        "subscribe": ("odom", "range"),
+        "subscribe": ("odom", "range", "imu"),
     },
     "enveloping_filter": {
         "publish": ("roughness/enveloped_psd",),
