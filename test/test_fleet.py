@@ -99,6 +99,20 @@ def test_batch_windows_equal_roughtrac_replay_of_each_bag(fleet):
         assert [r["eta_n"] for r in mine] == [e.state.field("eta_n") for e in result.estimates]
 
 
+def test_a_batch_row_of_a_bag_with_an_imu_is_inertial():
+    """What each batch task runs for a bag: the bouncing-body bag's summary row says inertial, and
+    its windows are replay's."""
+    from roughtrac_ros.fleet.rows import bag_rows
+
+    bag = BAGS / "body_classC_10mps"
+    windows, _, summary = bag_rows(bag, defaults(), "van")
+    assert summary["mount"] == "inertial"
+    want = replay_offline(bag, None, defaults(), progress=False)
+    assert [w["eta_n"] for w in windows] == [e.eta_n for e in want.estimates]
+    _, _, fixed = bag_rows(bag, defaults() | {"use_imu": False}, "van")
+    assert fixed["mount"] == "fixed"
+
+
 def test_batch_writes_a_summary_per_bag_and_a_failures_table(fleet):
     root, out, _ = fleet
     tables = dataset.read_dataset(out)
@@ -109,6 +123,7 @@ def test_batch_writes_a_summary_per_bag_and_a_failures_table(fleet):
     assert one["windows"] == want["windows"] and one["eta_n_mean"] == pytest.approx(want["eta_n_mean"], rel=1e-12)
     assert one["messages"] == want["messages"] and one["road_class"] == want["road_class"]
     assert bags["four_wheel_classC"]["wheels"] == 4
+    assert one["mount"] == "fixed" and bags["four_wheel_classC"]["mount"] == "fixed"  # rig-style rangers, no imu
     (failure,) = dataset.plain(tables["failures"]).to_pylist()
     assert Path(failure["bag"]).name == "broken_run" and failure["vehicle"] == "tractor"
     assert "\n" not in failure["error"] and "broken_run" in failure["error"] and "internal error" not in failure["error"]

@@ -367,3 +367,24 @@ def test_lost_vehicle_states_are_said_on_the_console_line_of_the_monitor():
     assert "no vehicle state for 10.0 s (9 tick(s) lost, 9 in all)" in said
     assert watch.see(24.4) == "" and "(2 tick(s) lost, 11 in all)" in watch.see(27.4)
     assert watch.see(20.0) == ""  # a late state from before the gap is no new gap
+
+
+def test_the_vehicle_graph_gives_every_track_the_body_imu_with_its_own_lever_arm(tmp_path, offline):
+    from roughtrac_ros.bag.cdr import Reading
+    from roughtrac_ros.bag.replay import VehicleChain
+
+    doc = _doc()
+    doc["tracks"]["left"]["imu_lever_arm"] = [0.6, 0.8, -0.2]
+    for wheel in doc["wheels"]:
+        wheel["tyre_file"] = str(VEHICLE.parent / wheel["tyre_file"])
+    path = tmp_path / "v.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    chain = VehicleChain(load_vehicle(path), defaults())
+    assert "imu" in chain.topics
+    for k in range(3):
+        chain.feed("imu", Reading(10.0 + 0.005 * k, force=(0.0, 0.0, 9.80665), orientation=None), 10.0 + 0.005 * k)
+    assert {t: s.imu.samples for t, s in chain.tracks.items()} == {"left": 3, "right": 3}
+    assert chain.tracks["left"].config.mount.lever_arm == (0.6, 0.8, -0.2)
+    assert chain.tracks["right"].config.mount.lever_arm == (0.0, 0.0, 0.0)
+    assert {t: m["mount"] for t, m in offline.summary()["mount"].items()} == {"left": "fixed", "right": "fixed"}
+
