@@ -14,10 +14,11 @@ pytest.importorskip("rosbags")
 from roughtrac_ros.bag import cdr
 from roughtrac_ros.bag.io import INPUT_TYPES, BagReader, BagWriter, build, typestore
 from roughtrac_ros.bag.mcap import McapFile
-from roughtrac_ros.bag.replay import WheelChain, replay_offline
+from roughtrac_ros.bag.replay import replay_offline
 from roughtrac_ros.bag.samples import RUNS, SURFACES, write_run
 from roughtrac_ros.cli import main
 from roughtrac_ros.graph import frames
+from roughtrac_ros.graph.chain import WheelChain
 from roughtrac_ros.graph.config import defaults
 from roughtrac_ros.model import OperatingPoint, predict
 
@@ -103,7 +104,9 @@ def replays():
 
 def test_samples_are_small_documented_and_in_both_storages():
     total = sum(f.stat().st_size for f in BAGS.rglob("*") if f.is_file())
-    assert total < 25 * 2**20
+    lidar = sum(f.stat().st_size for f in (BAGS / "lidar_classC_5mps").rglob("*") if f.is_file())
+    assert total - lidar < 14 * 2**20
+    assert lidar < 20 * 2**20  # 80 clouds of 32 768 points: a real lidar's size and rate, 8 s of it
     readme = (BAGS / "README.md").read_text()
     for run in RUNS:
         assert (BAGS / run.name / "metadata.yaml").exists() and run.name in readme
@@ -114,8 +117,9 @@ def test_samples_are_small_documented_and_in_both_storages():
 
 def test_sample_bags_hold_the_vehicle_topics():
     with BagReader(BAGS / "rough2_310kPa_3mps") as bag:
-        # a rig's bag: its ranger is on a fixed mount, so it has no imu
-        assert {c.topic: c.msgtype for c in bag.connections.values()} == {f"/{t}": m for t, m in INPUT_TYPES.items() if t != "imu"}
+        # a rig's bag: its ranger is on a fixed mount, so it has no imu, and no lidar
+        assert {c.topic: c.msgtype for c in bag.connections.values()} == {f"/{t}": m for t, m in INPUT_TYPES.items()
+                                                                           if t not in ("imu", "points")}
         assert 37.0 < bag.duration_s <= 38.0
 
 
@@ -285,7 +289,7 @@ def test_bad_bags_one_line_and_exit_2(tmp_path, capsys, case):
 # ------------------------------------------------------------------------------- CDR fast path
 def test_fast_readers_agree_with_rosbags_on_the_samples():
     checked = set()
-    for name in ("change_classD", "body_classC_10mps"):
+    for name in ("change_classD", "body_classC_10mps", "lidar_classC_5mps"):
         with BagReader(BAGS / name) as bag:
             for con, _, raw in bag.raw():
                 if con.msgtype not in cdr.READERS:
@@ -295,7 +299,7 @@ def test_fast_readers_agree_with_rosbags_on_the_samples():
                 for slot in cdr.Reading.__slots__:
                     assert getattr(fast, slot, None) == getattr(full, slot, None), (topic, slot)
                 checked.add(topic)
-    assert checked == {"range", "odom", "joint_states", "tyre_pressure", "drawbar", "imu"}
+    assert checked == {"range", "odom", "joint_states", "tyre_pressure", "drawbar", "imu", "points"}
 
 
 from hypothesis import given

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 from ..model.inertial import NO_ORIENTATION
@@ -52,7 +53,7 @@ class Reading:
     """The fields of one message the graph reads, flat; ``stamp`` is the header stamp [s]."""
 
     __slots__ = ("stamp", "range", "min_range", "max_range", "vx", "vy", "name", "velocity", "effort", "fluid_pressure", "force_x",
-                 "force", "orientation")
+                 "force", "orientation", "position", "cloud")
     stamp: float
     range: float
     min_range: float
@@ -65,7 +66,9 @@ class Reading:
     fluid_pressure: float
     force_x: float
     force: tuple[float, float, float]  # an IMU's specific force [m/s²]
-    orientation: tuple[float, float, float, float] | None  # an IMU's (x, y, z, w), None if it gives none
+    orientation: tuple[float, float, float, float] | None  # an IMU's or odometry's (x, y, z, w), None if an IMU gives none
+    position: tuple[float, float, float]  # odometry's pose position [m]
+    cloud: Cloud  # a PointCloud2's layout and bytes
 
     def __init__(self, stamp: float, **fields: Any) -> None:
         self.stamp = stamp
@@ -93,14 +96,57 @@ def read_range(data: bytes) -> Reading:
     return r
 
 
+_F64x7 = struct.Struct("<7d")
+
+
 def read_odometry(data: bytes) -> Reading:
-    """nav_msgs/msg/Odometry: twist.twist.linear x, y [m/s]."""
+    """nav_msgs/msg/Odometry: pose position [m] and orientation, twist.twist.linear x, y [m/s]."""
     body = memoryview(data)[4:]
-    pos = _string_end(body, _after_header(body))  # child_frame_id
-    pos = _align(pos, 8) + 8 * (7 + 36)  # pose (position, orientation) and its covariance
+    pos = _align(_string_end(body, _after_header(body)), 8)  # past child_frame_id
+    px, py, pz, qx, qy, qz, qw = _F64x7.unpack_from(body, pos)
+    pos += 8 * (7 + 36)  # pose (position, orientation) and its covariance
     vx, vy = _F64x2.unpack_from(body, pos)
     _ends_at(body, pos + 8 * (6 + 36))  # twist (linear, angular) and its covariance
-    return Reading(_stamp(body), vx=vx, vy=vy)
+    return Reading(_stamp(body), vx=vx, vy=vy, position=(px, py, pz), orientation=(qx, qy, qz, qw))
+
+
+@dataclass(frozen=True)
+class Cloud:
+    """What a sensor_msgs/PointCloud2 says of its points: fields (name, offset, datatype, count),
+    rows × columns, bytes per point and per row, byte order, and the points' bytes."""
+
+    fields: tuple[tuple[str, int, int, int], ...]
+    height: int
+    width: int
+    point_step: int
+    row_step: int
+    is_bigendian: bool
+    data: bytes | memoryview
+
+
+def read_point_cloud(data: bytes) -> Reading:
+    """sensor_msgs/msg/PointCloud2: its layout and a view of its data (graph/points.py decodes it)."""
+    body = memoryview(data)[4:]
+    pos = _align(_after_header(body), 4)
+    height, width, count = struct.unpack_from("<3I", body, pos)
+    pos += 12
+    fields = []
+    for _ in range(count):
+        end = _string_end(body, pos)
+        name = bytes(body[_align(pos, 4) + 4:end - 1]).decode()
+        offset = _U32.unpack_from(body, _align(end, 4))[0]
+        datatype = body[_align(end, 4) + 4]
+        pos = _align(_align(end, 4) + 5, 4)
+        n = _U32.unpack_from(body, pos)[0]
+        pos += 4
+        fields.append((name, int(offset), int(datatype), int(n)))
+    big = bool(body[pos])
+    pos = _align(pos + 1, 4)
+    point_step, row_step, size = struct.unpack_from("<3I", body, pos)
+    pos += 12
+    _ends_at(body, pos + size + 1)  # the data, then is_dense
+    cloud = Cloud(tuple(fields), int(height), int(width), int(point_step), int(row_step), big, body[pos:pos + size])
+    return Reading(_stamp(body), cloud=cloud)
 
 
 def _doubles(body: memoryview, pos: int) -> tuple[list[float], int]:
@@ -175,7 +221,13 @@ def flat(topic: str, msg: Any) -> Reading:
     if topic == "range":
         return Reading(stamp, min_range=msg.min_range, max_range=msg.max_range, range=msg.range)
     if topic == "odom":
-        return Reading(stamp, vx=msg.twist.twist.linear.x, vy=msg.twist.twist.linear.y)
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        return Reading(stamp, vx=msg.twist.twist.linear.x, vy=msg.twist.twist.linear.y, position=(p.x, p.y, p.z),
+                       orientation=(q.x, q.y, q.z, q.w))
+    if topic == "points":
+        return Reading(stamp, cloud=Cloud(tuple((f.name, int(f.offset), int(f.datatype), int(f.count)) for f in msg.fields),
+                                          int(msg.height), int(msg.width), int(msg.point_step), int(msg.row_step),
+                                          bool(msg.is_bigendian), bytes(msg.data)))
     if topic == "joint_states":
         return Reading(stamp, name=list(msg.name), velocity=list(msg.velocity), effort=list(msg.effort))
     if topic == "drawbar":
@@ -194,6 +246,7 @@ READERS: dict[str, Callable[[bytes], Any]] = {
     "sensor_msgs/msg/FluidPressure": read_fluid_pressure,
     "geometry_msgs/msg/WrenchStamped": read_wrench_stamped,
     "sensor_msgs/msg/Imu": read_imu,
+    "sensor_msgs/msg/PointCloud2": read_point_cloud,
 }
 
 

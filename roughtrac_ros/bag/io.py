@@ -42,6 +42,7 @@ INPUT_TYPES = {
     "tyre_pressure": "sensor_msgs/msg/FluidPressure",
     "drawbar": "geometry_msgs/msg/WrenchStamped",
     "imu": "sensor_msgs/msg/Imu",
+    "points": "sensor_msgs/msg/PointCloud2",
 }
 
 

@@ -20,10 +20,10 @@ from typing import Any, TextIO
 import numpy as np
 
 from ..graph import frames
-from ..graph.efficiency import EfficiencyStage
+from ..graph.chain import WheelChain
 from ..graph.frames import Frame
+from ..graph.preview import PreviewChain, PreviewCheck
 from ..graph.profile import ProfileConfig, ProfileStage, iso_letter
-from ..graph.tyre import EnvelopeStage, ResponseStage, TyreConfig
 from ..graph.vehicle import VehicleSpec, VehicleStage, track_values, wheel_values
 from ..model.errors import RoughtracError
 from ..model.validity import LEVELS, Validity
@@ -44,6 +44,7 @@ OUTPUT_TOPICS = {
     "vehicle/state": "std_msgs/msg/Float64MultiArray",
     "vehicle/wheels": "std_msgs/msg/Float64MultiArray",
     "vehicle/eta_n": "std_msgs/msg/Float64",
+    "roughness/preview_psd": "std_msgs/msg/Float64MultiArray",
 }
 SCALARS = {"traction/state": "traction/eta_n", "traction/measured_state": "traction/measured_eta_n", "vehicle/state": "vehicle/eta_n"}
 
@@ -87,6 +88,8 @@ class ReplayResult:
     unproven: str = ""  # why the bag's integrity cannot be proven by checksums ('' if it can)
     range_readings_lost: int = 0  # gaps in the ranger's stamps (graph.timing.ReadingGaps)
     mount: dict[str, Any] = field(default_factory=dict)  # how the ranger's heights were taken (ProfileStage.mount_values)
+    preview: dict[str, Any] = field(default_factory=dict)  # the lidar's previews and their checks (PreviewStage.values)
+    checks: list[PreviewCheck] = field(default_factory=list)  # each preview against the drive-over
 
     def summary(self) -> dict[str, Any]:
         """Road class, η_n mean and range, throughput."""
@@ -111,6 +114,7 @@ class ReplayResult:
                                 for e, v in zip(self.estimates, verdicts) if v == "invalid"],
             "rejected": dict(self.rejected), "out_of_range_readings": self.dropped_readings,
             "integrity_warning": self.unproven, "range_readings_lost": self.range_readings_lost, "mount": self.mount,
+            "preview": self.preview,
             "bag_seconds": self.bag_seconds, "wall_seconds": self.wall_seconds,
             "real_time_factor": self.bag_seconds / self.wall_seconds if self.wall_seconds > 0 else math.inf,
             "messages_per_second": self.messages / self.wall_seconds if self.wall_seconds > 0 else math.inf,
@@ -118,83 +122,6 @@ class ReplayResult:
         if self.output is not None:
             out["output"] = str(self.output)
         return out
-
-
-class WheelChain:
-    """One wheel's stages (enveloping filter, tyre response, efficiency estimator), as its nodes
-    run them; ``prefix`` is its namespace in a vehicle ("" for the single-wheel graph)."""
-
-    def __init__(self, values: dict[str, Any], prefix: str = "") -> None:
-        tyre = TyreConfig.build(values)
-        self.envelope = EnvelopeStage(tyre)
-        self.response = ResponseStage(tyre)
-        self.efficiency = EfficiencyStage(tyre)
-        self.prefix = prefix
-        self.rejected: Counter[str] = Counter()
-        self.quiet_until = -math.inf  # before this time [s] no timer of the wheel has anything due
-
-    def due(self, now: float) -> list[tuple[str, Frame]]:
-        """What the wheel's timers produce by ``now``: the measured ticks (as the estimator's timer
-        would have run them), then the profile windows the wheel has reached (track_offset)."""
-        if now < self.quiet_until:
-            return []  # most messages of a replay: the timers would find nothing
-        ticks = self.efficiency.ticks_until(now)
-        out = [(self.prefix + frames.layout(name).topic, frame) for tick in ticks
-               for name, frame in self.efficiency.measured_frames(tick)] if ticks else []
-        for frame in self.envelope.delay.release(now):
-            out += self._downstream(frame, now)
-        self.quiet_until = min(self.efficiency.quiet_until(now), self._release_time())
-        return out
-
-    def _release_time(self) -> float:
-        """A time [s] at or before which the first held frame is released (inf: none held)."""
-        delay = self.envelope.delay
-        if not delay.held:
-            return math.inf
-        return (delay.held[0][0] - 1) * 1e-9 + delay.margin - 1e-6  # a little early: a call too soon finds nothing
-
-    def on_profile(self, profile: Frame, now: float) -> list[tuple[str, Frame]]:
-        """A profile window of the wheel's track."""
-        out: list[tuple[str, Frame]] = []
-        for frame in self.envelope.delay.hold(profile):
-            out += self._downstream(frame, now)
-        self.quiet_until = min(self.quiet_until, self._release_time())
-        return out
-
-    def _downstream(self, profile: Frame, now: float) -> list[tuple[str, Frame]]:
-        """The rest of the chain for one profile frame; a stage that refuses a frame counts it
-        under its input topic, as its node does, and the frame goes no further."""
-        p = self.prefix
-        try:
-            enveloped = self.envelope.process(profile, now)
-        except RoughtracError:
-            self.rejected["profile_psd"] += 1
-            return []
-        response = self.response.process(enveloped)
-        out = [(p + "roughness/enveloped_psd", enveloped), (p + "roughness/response_psd", response)]
-        try:
-            pred, state = self.efficiency.process(response, now)
-        except RoughtracError:
-            self.rejected["response_psd"] += 1
-            return out
-        out.append((p + "traction/state", state))
-        try:
-            extras = self.efficiency.extras(response, pred)
-        except RoughtracError:
-            self.rejected["advice"] += 1
-            return out
-        return out + [(p + frames.layout(name).topic, frame) for name, frame in extras]
-
-    def on_input(self, kind: str, r: Any, now: float) -> None:
-        """One of the wheel's own inputs (a cdr.Reading): odom, joint_states, tyre_pressure, drawbar."""
-        if kind == "odom":
-            self.efficiency.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
-        elif kind == "drawbar":
-            self.efficiency.on_drawbar(float(r.force_x), now, r.stamp)
-        elif kind == "joint_states":
-            self.efficiency.on_joints(r.name, r.velocity, r.effort, now, r.stamp)
-        elif kind == "tyre_pressure":
-            self.envelope.on_pressure(float(r.fluid_pressure), now, r.stamp)
 
 
 class Chain:
@@ -206,8 +133,9 @@ class Chain:
         self.wheel = WheelChain(values)
         self.envelope, self.response, self.efficiency = self.wheel.envelope, self.wheel.response, self.wheel.efficiency
         self.rejected = self.wheel.rejected
+        self.preview = PreviewChain(values) if values["use_points"] else None
 
-    TOPICS = ("range", "odom", "tyre_pressure", "joint_states", "drawbar", "imu")  # what the graph subscribes to
+    TOPICS = ("range", "odom", "tyre_pressure", "joint_states", "drawbar", "imu", "points")  # what the graph subscribes to
 
     def feed(self, topic: str, msg: Any, now: float) -> list[tuple[str, Frame]]:
         """One input message (a cdr.Reading or a full message) at time ``now`` [s]; the frames it
@@ -224,12 +152,23 @@ class Chain:
                         out.append((frames.layout(name).topic, frame))
             elif topic == "imu":
                 self.profile.on_imu(r.stamp, r.force, r.orientation, now)
+            elif topic == "points":
+                if self.preview is not None:
+                    out += self.preview.on_points(r.stamp, r.cloud, now)
             else:
                 if topic == "odom":
                     self.profile.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
+                    if self.preview is not None:
+                        self.preview.stage.on_odom(math.hypot(r.vx, r.vy), r.position, r.orientation, r.stamp)
                 self.wheel.on_input(topic, r, now)
+                if self.preview is not None and topic != "drawbar":
+                    self.preview.wheel.on_input(topic, r, now)
         except RoughtracError:
             self.rejected[topic] += 1  # a bad message is counted and skipped, as the nodes do
+        if self.preview is not None:
+            for t, frame in out:
+                if t == "traction/state":
+                    self.preview.stage.on_actual(frame)
         return out
 
     def _downstream(self, profile: Frame, now: float) -> list[tuple[str, Frame]]:
@@ -434,6 +373,8 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
     result.dropped_readings = chain.profile.dropped_readings
     result.range_readings_lost = chain.profile.gaps.lost
     result.mount = chain.profile.mount_values()
+    if chain.preview is not None:
+        result.preview, result.checks = chain.preview.stage.values(), list(chain.preview.stage.checks)
     return result
 
 

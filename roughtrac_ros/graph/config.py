@@ -158,12 +158,33 @@ VEHICLE = {
     "vehicle_max_age": Spec(5.0, "a wheel's latest state older than this at a tick leaves the tick without a vehicle state [s]",
                             0.1, 3600.0),
 }
-ALL = TYRE | ENVELOPE | BAND | COMMON | OPERATING | PROFILE | INERTIAL | TRACK | VEHICLE
+# The road ahead from a lidar (graph/preview.py, model/preview.py).
+PREVIEW = {
+    "use_points": Spec(True, "preview the road ahead from the points topic (sensor_msgs/PointCloud2) when it is there"),
+    "points_x": Spec(0.0, "the lidar's position on the base, forward [m] (its fixed sensor-to-base transform)", -100.0, 100.0),
+    "points_y": Spec(0.0, "the lidar's position on the base, left [m]", -100.0, 100.0),
+    "points_z": Spec(0.0, "the lidar's position on the base, up [m]", -100.0, 100.0),
+    "points_roll": Spec(0.0, "the lidar's roll on the base [rad]", -math.pi, math.pi),
+    "points_pitch": Spec(0.0, "the lidar's pitch on the base [rad]", -math.pi / 2, math.pi / 2),
+    "points_yaw": Spec(0.0, "the lidar's yaw on the base [rad]", -math.pi, math.pi),
+    "points_min_range": Spec(1.0, "returns nearer the lidar than this are not road (the vehicle itself) [m]", 0.0, 1000.0),
+    "points_max_range": Spec(80.0, "returns farther than this are not used [m]", 0.1, 1000.0),
+    "preview_near": Spec(5.0, "the previewed stretch starts this far ahead of the wheel [m]", 0.0, 1000.0),
+    "preview_far": Spec(25.0, "and ends this far ahead [m] (its length is best window_length: the ranger's windows check it)",
+                        0.5, 1000.0),
+    "preview_dx": Spec(0.05, "bins along the track in which returns are averaged [m]", 0.005, 1.0),
+    "preview_track_y": Spec(0.0, "the wheel track's offset across the base, left [m]", -10.0, 10.0),
+    "preview_track_width": Spec(0.5, "width of the band across the track whose returns are the track's [m]", 0.01, 10.0),
+    "preview_max_gap": Spec(1.0, "a run of empty bins longer than this leaves a stretch without preview (occluded or sparse) [m]",
+                            0.005, 100.0),
+}
+ALL = TYRE | ENVELOPE | BAND | COMMON | OPERATING | PROFILE | INERTIAL | PREVIEW | TRACK | VEHICLE
 
 
 # Parameters that only mean something together: each pair must hold low < high wherever both are
 # set (fit_*: only when both are given, 0 meaning automatic).
-PAIRS = (("band_low", "band_high", "Hz"), ("advice_pressure_min", "advice_pressure_max", "Pa"), ("fit_low", "fit_high", "c/m"))
+PAIRS = (("band_low", "band_high", "Hz"), ("advice_pressure_min", "advice_pressure_max", "Pa"), ("fit_low", "fit_high", "c/m"),
+         ("preview_near", "preview_far", "m"), ("points_min_range", "points_max_range", "m"))
 
 
 def check_set(values: dict[str, Any]) -> None:

@@ -1,0 +1,75 @@
+"""A sensor_msgs/PointCloud2's x, y, z, decoded with numpy from the raw buffer (no per-point
+Python): any ordered or unordered cloud whose x, y, z fields are FLOAT32 or FLOAT64, in either
+byte order, with any other fields and padding between them. Points without a return (NaN or inf,
+as ordered clouds mark them) are dropped and counted."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from .errors import FrameError
+
+FLOAT32, FLOAT64 = 7, 8  # sensor_msgs/PointField datatypes
+MAX_POINTS = 4_000_000  # a cloud of more is refused before it is decoded
+
+
+class CloudLike(Protocol):
+    """The layout and bytes of a PointCloud2 (bag.cdr.Cloud, or one made of an rclpy message)."""
+
+    @property
+    def fields(self) -> tuple[tuple[str, int, int, int], ...]: ...
+    @property
+    def height(self) -> int: ...
+    @property
+    def width(self) -> int: ...
+    @property
+    def point_step(self) -> int: ...
+    @property
+    def row_step(self) -> int: ...
+    @property
+    def is_bigendian(self) -> bool: ...
+    @property
+    def data(self) -> bytes | memoryview: ...
+
+
+@dataclass(frozen=True)
+class Points:
+    """Returns [m] in the sensor's frame, one row (x, y, z) each, and how many points had none."""
+
+    xyz: np.ndarray
+    without_return: int
+
+
+def decode_xyz(cloud: CloudLike) -> Points:
+    """The cloud's finite (x, y, z) [m], or FrameError naming what is wrong with its layout."""
+    named = {f[0]: f for f in cloud.fields}
+    missing = [axis for axis in "xyz" if axis not in named]
+    if missing:
+        raise FrameError(f"point cloud has no {', '.join(missing)} field (it has: {', '.join(named) or 'none'})")
+    count = cloud.height * cloud.width
+    if count > MAX_POINTS:
+        raise FrameError(f"point cloud of {count} points is over {MAX_POINTS}")
+    order = ">" if cloud.is_bigendian else "<"
+    formats, offsets = [], []
+    for axis in "xyz":
+        _, offset, datatype, n = named[axis]
+        if datatype not in (FLOAT32, FLOAT64) or n != 1:
+            raise FrameError(f"point cloud field {axis} is datatype {datatype} × {n}; expected one FLOAT32 or FLOAT64")
+        size = 4 if datatype == FLOAT32 else 8
+        if offset + size > cloud.point_step:
+            raise FrameError(f"point cloud field {axis} at byte {offset} does not fit in point_step {cloud.point_step}")
+        formats.append(f"{order}f{size}")
+        offsets.append(offset)
+    if cloud.row_step < cloud.width * cloud.point_step or len(cloud.data) < cloud.height * cloud.row_step:
+        raise FrameError(f"point cloud data of {len(cloud.data)} bytes does not hold {cloud.height} rows of "
+                         f"{cloud.width} points ({cloud.point_step} bytes each, rows of {cloud.row_step})")
+    dtype = np.dtype({"names": ["x", "y", "z"], "formats": formats, "offsets": offsets, "itemsize": cloud.point_step})
+    raw = np.frombuffer(cloud.data, dtype=np.uint8, count=cloud.height * cloud.row_step)
+    rows = raw.reshape(cloud.height, cloud.row_step)[:, :cloud.width * cloud.point_step]
+    structured = np.ascontiguousarray(rows).view(dtype).reshape(-1)
+    xyz = np.column_stack([structured["x"], structured["y"], structured["z"]]).astype(np.float64)
+    finite = np.isfinite(xyz).all(axis=1)
+    return Points(xyz[finite], int(count - np.count_nonzero(finite)))
