@@ -5,7 +5,8 @@ from glob import glob
 from setuptools import find_packages, setup
 
 PACKAGE = "roughtrac_ros"
-NODES = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator", "vehicle_efficiency")
+NODES = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator", "vehicle_efficiency",
+         "preview_estimator")
 # rclpy to the minor version nodes/executor.py was tested with: it reaches into rclpy internals
 # (test_rclpy_internals.py names them).
 ROS = ["ros-jazzy-rclpy>=7.1,<7.2", "ros-jazzy-common-interfaces", "ros-jazzy-rmw-fastrtps-cpp"]

@@ -3,6 +3,8 @@
     python bare_ros.py relay-graph [--composed]     source → relay → relay → relay (publishes on hop3)
     python bare_ros.py subscriber                   takes range, odom, joint_states and does nothing
     python bare_ros.py load SECONDS                 1 kHz range + 50 Hz odom and joint_states
+    python bare_ros.py cloud-subscriber             takes points and odom and does nothing
+    python bare_ros.py cloud-load SECONDS           10 Hz lidar clouds of 32 768 points + 20 Hz odom at 5 m/s
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from sensor_msgs.msg import JointState, Range
+from sensor_msgs.msg import JointState, PointCloud2, PointField, Range
 from std_msgs.msg import Float64MultiArray
 
 FRAME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -63,6 +65,59 @@ class Subscriber(Node):
 
     def take(self, msg) -> None:
         self.count += 1
+
+
+class CloudSubscriber(Node):
+    """Takes the lidar load and does nothing with it."""
+
+    def __init__(self) -> None:
+        super().__init__("bare_cloud_subscriber")
+        self.count = 0
+        self.create_subscription(PointCloud2, "points", self.take, qos_profile_sensor_data)
+        self.create_subscription(Odometry, "odom", self.take, qos_profile_sensor_data)
+
+    def take(self, msg) -> None:
+        self.count += 1
+
+
+class CloudLoad(Node):
+    """10 Hz clouds of the synthetic lidar (32 rings × 1024, ordered, NaN where no return) driving
+    at 5 m/s over a class C road, and 20 Hz odometry with the pose."""
+
+    def __init__(self, speed: float = 5.0) -> None:
+        import numpy as np
+
+        from roughtrac_ros.bag.lidar_samples import Lidar, make_scene, scan
+
+        super().__init__("bare_cloud_load")
+        lidar = Lidar()
+        scene = make_scene("C", 400.0, 1)
+        rng = np.random.default_rng(0)
+        self.scans = [scan(scene, lidar, (speed * k / 10.0, 0.0), rng).tobytes() for k in range(20)]
+        self.rings, self.width = len(lidar.rings), lidar.azimuths
+        self.points = self.create_publisher(PointCloud2, "points", qos_profile_sensor_data)
+        self.odom = self.create_publisher(Odometry, "odom", qos_profile_sensor_data)
+        self.speed, self.k = speed, 0
+        self.t0 = time.time()
+        self.create_timer(0.05, self.tick)
+
+    def tick(self) -> None:
+        t = self.t0 + self.k * 0.05
+        sec, nanosec = int(t), int((t % 1) * 1e9)
+        odom = Odometry()
+        odom.header.stamp.sec, odom.header.stamp.nanosec = sec, nanosec
+        odom.pose.pose.position.x = self.speed * self.k * 0.05
+        odom.pose.pose.orientation.w = 1.0
+        odom.twist.twist.linear.x = self.speed
+        self.odom.publish(odom)
+        if self.k % 2 == 0:
+            cloud = PointCloud2(height=self.rings, width=self.width, is_bigendian=False, point_step=12, row_step=12 * self.width,
+                                is_dense=False, fields=[PointField(name=n, offset=o, datatype=7, count=1)
+                                                        for n, o in (("x", 0), ("y", 4), ("z", 8))])
+            cloud.header.stamp.sec, cloud.header.stamp.nanosec = sec, nanosec
+            cloud.data = self.scans[(self.k // 2) % len(self.scans)]
+            self.points.publish(cloud)
+        self.k += 1
 
 
 class Load(Node):
@@ -114,11 +169,15 @@ def main() -> int:
             executor = SingleThreadedExecutor()
     elif mode == "subscriber":
         nodes, executor = [Subscriber()], SingleThreadedExecutor()
+    elif mode == "cloud-subscriber":
+        nodes, executor = [CloudSubscriber()], SingleThreadedExecutor()
+    elif mode == "cloud-load":
+        nodes, executor = [CloudLoad()], SingleThreadedExecutor()
     else:
         nodes, executor = [Load()], SingleThreadedExecutor()
     for node in nodes:
         executor.add_node(node)
-    end = time.monotonic() + float(sys.argv[2]) if mode == "load" else None
+    end = time.monotonic() + float(sys.argv[2]) if mode in ("load", "cloud-load") else None
     try:
         while rclpy.ok() and (end is None or time.monotonic() < end):
             executor.spin_once(timeout_sec=0.05)

@@ -142,11 +142,11 @@ def measure(procs_args: list[list[str]], topic: str, rss: bool = False) -> dict[
     return result
 
 
-def cpu_under_load(subscriber_args: list[str], seconds: float = 10.0) -> float:
-    """Share of a core [1] the subscriber process uses under the live load."""
+def cpu_under_load(subscriber_args: list[str], seconds: float = 10.0, load_mode: str = "load") -> float:
+    """Share of a core [1] the subscriber process uses under the live load (``load_mode`` of bare_ros.py)."""
     sub = spawn(subscriber_args)
     time.sleep(3.0)  # start-up and discovery are not the live load
-    load = spawn([PY, str(HERE / "bare_ros.py"), "load", str(seconds + 2.0)])
+    load = spawn([PY, str(HERE / "bare_ros.py"), load_mode, str(seconds + 2.0)])
     time.sleep(1.0)
     start = cpu_seconds(sub.pid)
     time.sleep(seconds)
@@ -184,6 +184,9 @@ def main() -> int:
         stock = measure([[PY, str(HERE / "bare_ros.py"), "relay-graph", "composed-stock", str(RATE)]], "hop3")
         cpu_bare = cpu_under_load([PY, str(HERE / "bare_ros.py"), "subscriber"])
         cpu_ours = cpu_under_load(node_args("profile_publisher", ["-p", "source:=range", "-p", "grid_dx:=0.005"]))
+        cloud_bare = cpu_under_load([PY, str(HERE / "bare_ros.py"), "cloud-subscriber"], load_mode="cloud-load")
+        cloud_ours = cpu_under_load(node_args("preview_estimator", ["-p", "points_x:=1.0", "-p", "points_z:=1.8"]),
+                                    load_mode="cloud-load")
 
     def median(name: str, key: str) -> float:
         return float(np.median([r[key] for r in rounds[name]]))
@@ -214,6 +217,9 @@ def main() -> int:
     ratio = cpu_ours / cpu_bare
     print(f"  CPU at 1 kHz range + 50 Hz odom/joint_states: profile_publisher {cpu_ours * 100:.1f} % of a core, "
           f"bare subscriber {cpu_bare * 100:.1f} %: {ratio:.2f}× (aim ≤ 1.3×: {'met' if ratio <= 1.3 else 'MISSED'})")
+    print(f"  CPU at 10 Hz lidar clouds of 32 768 points + 20 Hz odom: preview_estimator {cloud_ours * 100:.1f} % of a core "
+          f"(decoding, placing, a preview and its η_n every 5 m), bare subscriber taking the same clouds "
+          f"{cloud_bare * 100:.1f} %: {cloud_ours / cloud_bare:.2f}×")
     rss = max(r["rss_mb"] for r in rounds["roughtrac, composed (run)"])
     print(f"  RSS of the composed graph: {rss:.0f} MB, the largest of the rounds (aim < 160 MB: {'met' if rss < 160 else 'MISSED'})")
     return 0

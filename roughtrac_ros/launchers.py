@@ -6,7 +6,8 @@ from __future__ import annotations
 import importlib
 import sys
 
-NODES = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator", "vehicle_efficiency")
+NODES = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator", "vehicle_efficiency",
+         "preview_estimator")
 
 
 def _launch(node: str) -> int:
@@ -47,3 +48,8 @@ def efficiency_estimator() -> int:
 def vehicle_efficiency() -> int:
     """``vehicle_efficiency``."""
     return _launch("vehicle_efficiency")
+
+
+def preview_estimator() -> int:
+    """``preview_estimator``."""
+    return _launch("preview_estimator")

@@ -94,6 +94,32 @@ def eta_plot(result: ReplayResult) -> str:
     return _png(fig)
 
 
+def preview_plot(result: ReplayResult) -> str:
+    """Each lidar preview's η_n against the η_n the wheel met on the same stretch, over distance."""
+    plt = _pyplot()
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9.0, 3.6), dpi=100, gridspec_kw={"width_ratios": [2, 1]})
+    checks = result.checks
+    s = np.array([c.distance for c in checks])
+    previewed = np.array([c.preview_eta_n for c in checks])
+    met = np.array([c.actual_eta_n for c in checks])
+    a1.plot(s, previewed, "o-", label="previewed (lidar, before the wheel got there)")
+    a1.plot(s, met, "s--", label="met (the ranger's window of the same stretch)")
+    a1.set_xlabel("distance at the stretch's end [m]")
+    a1.set_ylabel("η_n")
+    a1.legend(fontsize=7)
+    lo, hi = float(min(previewed.min(), met.min())), float(max(previewed.max(), met.max()))
+    a2.plot([lo, hi], [lo, hi], color="0.6", lw=0.8)
+    a2.plot(met, previewed, "o")
+    a2.set_xlabel("η_n met")
+    a2.set_ylabel("η_n previewed")
+    error = previewed - met
+    a2.set_title(f"{len(checks)} stretches: error {error.mean():+.4f} mean, {np.abs(error).max():.4f} worst", fontsize=9)
+    for ax in (a1, a2):
+        ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return _png(fig)
+
+
 def _last_road(result: ReplayResult) -> tuple[Estimate, Road, Any]:
     """The last estimate, its window's road and the band of that road's own nodes (as the advice took them)."""
     last = result.estimates[-1]
@@ -203,12 +229,17 @@ def render(bag: str | Path, result: ReplayResult, values: dict[str, Any]) -> str
     adv = last.advice.values if last.advice is not None else None
     figures = [("psd", "Road PSD", psd_plot(result)), ("eta", "η_n over time", eta_plot(result)),
                ("advice", "Advice", advice_plot(result, config)), ("resonance", "Resonance map", resonance_map(result, config))]
+    if result.checks:
+        figures.append(("preview", "The lidar's preview against the drive-over", preview_plot(result)))
     rows = [("road class (ISO 8608)", s["road_class"]), ("windows", s["windows"]),
             ("predicted η_n, mean (range)", f"{s['eta_n_mean']:.4f} ({s['eta_n_min']:.4f}–{s['eta_n_max']:.4f})"),
             ("measured η_n, mean", "—" if s["measured_eta_n_mean"] is None else f"{s['measured_eta_n_mean']:.4f}"),
             ("IRI (ASTM E1926), mean", "— (no complete IRI segment)" if s["iri_mean"] is None else
              f"{s['iri_mean']:.2f} m/km over {len(s['iri_segments'])} segment(s): "
              + ", ".join(f"{g['start_m']:.0f}–{g['end_m']:.0f} m: {g['iri']:.2f}" for g in s["iri_segments"])),
+            *([("lidar preview", f"{s['preview']['previews']} previews, {s['preview']['previews_checked']} driven over: "
+                f"η_n error {s['preview']['eta_n_error_mean']:+.4f} mean, {s['preview']['eta_n_error_max']:.4f} worst; "
+                f"same class in {s['preview']['class_agreement'] * 100:.0f} %")] if result.checks else []),
             ("speed, pressure, slip (last window)", f"{last.state.values['speed']:.2f} m/s, "
              f"{last.state.values['inflation_pressure'] / 1e3:.1f} kPa, {last.state.values['slip'] * 100:.1f} %")]
     counts = s["validity"]

@@ -209,3 +209,73 @@ def test_the_sample_bag_carries_a_lidar_at_its_real_size_and_rate():
     r = replay_offline(BAGS / LIDAR_RUN.name, None, defaults() | MOUNTED, progress=False)
     p = r.summary()["preview"]
     assert p["clouds"] == 80 and p["previews_checked"] >= 2 and p["eta_n_error_max"] <= 0.025
+
+
+def test_the_node_previews_what_the_offline_replay_previews():
+    """preview_estimator in-process over DDS, fed the sample bag's clouds and odometry: its
+    roughness/preview_psd frames are the replay's, bit for bit; a traction/state of the stretch
+    it previewed is checked in /diagnostics."""
+    ros_helpers = pytest.importorskip("ros_helpers")
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import PointCloud2
+    from std_msgs.msg import Float64MultiArray
+
+    from roughtrac_ros.bag.io import BagReader
+    from roughtrac_ros.bag.replay import Chain
+    from roughtrac_ros.graph import frames
+    from roughtrac_ros.nodes.codec import encode
+    from roughtrac_ros.nodes.common import FRAME_QOS
+    from roughtrac_ros.nodes.preview_estimator import PreviewEstimator
+
+    chain = Chain(defaults() | MOUNTED)
+    want, actual = [], []
+    graph = ros_helpers.Graph()
+    try:
+        node = graph.add(PreviewEstimator, **MOUNTED)
+        probe = ros_helpers.Probe(graph.context)
+        graph.nodes.append(probe)
+        graph.executor.add_node(probe)
+        probe.listen(Float64MultiArray, "roughness/preview_psd", FRAME_QOS)
+        pubs = {"points": probe.publisher(PointCloud2, "points", 50), "odom": probe.publisher(Odometry, "odom", 50)}
+        state_pub = probe.publisher(Float64MultiArray, "traction/state", FRAME_QOS)
+        assert graph.spin_until(lambda: all(p.get_subscription_count() > 0 for p in pubs.values())
+                                and state_pub.get_subscription_count() > 0, 5.0)
+        with BagReader(BAGS / LIDAR_RUN.name, {t: None for t in Chain.TOPICS}) as bag:
+            for con, time_ns, raw in bag.raw():
+                key = con.topic.lstrip("/")
+                for t, frame in chain.feed(key, bag.deserialize(raw, con.msgtype), time_ns * 1e-9):
+                    if t == "roughness/preview_psd":
+                        want.append(frame)
+                    elif t == "traction/state":
+                        actual.append(frame)
+                if key in pubs:
+                    pubs[key].publish(deserialize_message(bytes(raw), PointCloud2 if key == "points" else Odometry))
+                    graph.drain(4)
+        assert graph.spin_until(lambda: len(probe.received["roughness/preview_psd"]) >= len(want), 10.0)
+        got = [frames.decode(m, "profile_psd") for m in probe.received["roughness/preview_psd"]]
+        from dataclasses import astuple
+
+        assert len(want) == 7 and len(got) == 7
+        assert all(np.array_equal(astuple(g.header), astuple(w.header), equal_nan=True) for g, w in zip(got, want))
+        assert all(np.array_equal(g.axis, w.axis) and np.array_equal(g.values["psd_y1"], w.values["psd_y1"])
+                   for g, w in zip(got, want))
+        for frame in actual:
+            state_pub.publish(encode(frame))
+        graph.spin_until(lambda: node.stage.stage.checks, 5.0)
+        level, message, values = node.diagnostic_values()
+        assert values["previews_checked"] >= 1 and "checked" in message
+    finally:
+        graph.close()
+
+
+def test_the_report_and_the_replay_line_show_the_preview_against_the_drive_over(tmp_path, capsys):
+    from roughtrac_ros.cli import main
+
+    args = ["-p", "points_x:=1.0", "-p", "points_z:=1.8"]
+    assert main(["replay", str(BAGS / LIDAR_RUN.name), "--no-output", "--no-progress", *args]) == 0
+    assert "lidar preview: 80 clouds, 7 stretches previewed, 0 occluded; 2 driven over" in capsys.readouterr().out
+    out = tmp_path / "r.html"
+    assert main(["report", str(BAGS / LIDAR_RUN.name), "-o", str(out), *args]) == 0
+    page = out.read_text()
+    assert 'data-plot="preview"' in page and "7 previews, 2 driven over" in page

@@ -22,7 +22,7 @@ import numpy as np
 from ..graph import frames
 from ..graph.chain import WheelChain
 from ..graph.frames import Frame
-from ..graph.preview import PreviewChain, PreviewCheck
+from ..graph.preview import PreviewChain, PreviewCheck, PreviewConfig
 from ..graph.profile import ProfileConfig, ProfileStage, iso_letter
 from ..graph.vehicle import VehicleSpec, VehicleStage, track_values, wheel_values
 from ..model.errors import RoughtracError
@@ -133,7 +133,7 @@ class Chain:
         self.wheel = WheelChain(values)
         self.envelope, self.response, self.efficiency = self.wheel.envelope, self.wheel.response, self.wheel.efficiency
         self.rejected = self.wheel.rejected
-        self.preview = PreviewChain(values) if values["use_points"] else None
+        self.preview = PreviewChain(PreviewConfig.build(values)) if values["use_points"] else None
 
     TOPICS = ("range", "odom", "tyre_pressure", "joint_states", "drawbar", "imu", "points")  # what the graph subscribes to
 

@@ -34,6 +34,16 @@ def _mount_line(name: str, m: dict[str, Any]) -> None:
         print(f"  {name}ranger mount: {m['mount_note']}")
 
 
+def _preview_line(p: dict[str, Any]) -> None:
+    """The lidar preview's line: how many stretches it previewed, and how they compared when driven over."""
+    if not p.get("clouds"):
+        return
+    checked = (f"; {p['previews_checked']} driven over: η_n error {p['eta_n_error_mean']:+.4f} mean, "
+               f"{p['eta_n_error_max']:.4f} worst, same class in {p['class_agreement'] * 100:.0f} %") if p["previews_checked"] else ""
+    print(f"  lidar preview: {p['clouds']} clouds, {p['previews']} stretches previewed, {p['previews_occluded']} occluded"
+          + checked)
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     """``roughtrac replay BAG``."""
     require("bags", "roughtrac replay")
@@ -62,6 +72,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     print(f"  {s['messages']} messages in {s['wall_seconds']:.2f} s: {s['real_time_factor']:.0f}× real time"
           + (f"; dropped: {s['rejected']}" if s["rejected"] else "") + f"; out-of-range readings {s['out_of_range_readings']}")
     _mount_line("", s["mount"])
+    _preview_line(s["preview"])
     if "output" in s:
         print(f"  wrote {s['output']}")
     if s["invalid_windows"]:

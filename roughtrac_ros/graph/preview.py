@@ -50,6 +50,9 @@ class PreviewConfig:
             raise RoughtracError(f"preview_near ({v['preview_near']:g} m) must be below preview_far ({v['preview_far']:g} m)")
         if (v["preview_far"] - v["preview_near"]) / v["preview_dx"] < 64:
             raise RoughtracError("the previewed stretch holds fewer than 64 preview_dx bins")
+        from .tyre import TyreConfig
+
+        TyreConfig.build(values | {"track_offset": 0.0, "input_margin": 0.0})  # its wheel chain's: validated now
         return cls(dict(values), mount, band_from(values))
 
     @property
@@ -89,8 +92,7 @@ class PreviewStage:
     def __init__(self, config: PreviewConfig, warn: Warn = lambda _: None) -> None:
         self.config = config
         self.warn = warn
-        v = config.values
-        self.map = TrackMap(v["preview_dx"], v["preview_track_y"], v["preview_track_width"] / 2.0)
+        self.map = self._new_map(config)
         self.odometer = 0.0
         self.pose: tuple[float, Pose, float] | None = None  # (stamp, pose, speed) of the newest odometry
         self.next_at: float | None = None  # odometer [m] at which the next preview is due
@@ -103,6 +105,19 @@ class PreviewStage:
         self.expected: collections.deque[tuple[float, Frame]] = collections.deque(maxlen=200)  # (arrival [s], preview state)
         self.checks: list[PreviewCheck] = []
         self.unmatched = 0
+
+    @staticmethod
+    def _new_map(config: PreviewConfig) -> TrackMap:
+        v = config.values
+        return TrackMap(v["preview_dx"], v["preview_track_y"], v["preview_track_width"] / 2.0)
+
+    def apply(self, config: PreviewConfig) -> None:
+        """Adopt new parameters; the returns gathered so far stay unless the track's grid changed."""
+        keys = ("preview_dx", "preview_track_y", "preview_track_width", "points_x", "points_y", "points_z", "points_roll",
+                "points_pitch", "points_yaw")
+        if any(config.values[k] != self.config.values[k] for k in keys):
+            self.map = self._new_map(config)
+        self.config = config
 
     def on_odom(self, speed: float, position: tuple[float, float, float],
                 orientation: tuple[float, float, float, float] | None, stamp: float) -> None:
@@ -206,9 +221,19 @@ class PreviewStage:
 class PreviewChain:
     """The preview stage and its own wheel chain (no track delay: the preview's stamp is the arrival)."""
 
-    def __init__(self, values: dict[str, Any], warn: Warn = lambda _: None) -> None:
-        self.stage = PreviewStage(PreviewConfig.build(values), warn)
-        self.wheel = WheelChain(values | {"track_offset": 0.0, "input_margin": 0.0}, PREFIX)
+    def __init__(self, config: PreviewConfig, warn: Warn = lambda _: None) -> None:
+        self.stage = PreviewStage(config, warn)
+        self.wheel = WheelChain(config.values | {"track_offset": 0.0, "input_margin": 0.0}, PREFIX)
+
+    def apply(self, config: PreviewConfig) -> None:
+        """Adopt new parameters (a node's run-time set): the stage's, and its wheel chain's tyre."""
+        from .tyre import TyreConfig
+
+        self.stage.apply(config)
+        tyre = TyreConfig.build(config.values | {"track_offset": 0.0, "input_margin": 0.0})
+        self.wheel.envelope.apply(tyre)
+        self.wheel.response.apply(tyre)
+        self.wheel.efficiency.apply(tyre)
 
     def on_points(self, stamp: float, cloud: CloudLike, now: float) -> list[tuple[str, Frame]]:
         """A cloud: the preview's frames, ``roughness/preview_psd`` first."""

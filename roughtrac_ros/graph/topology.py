@@ -21,6 +21,11 @@ NODE_TOPICS: dict[str, dict[str, tuple[str, ...]]] = {
                     "traction/measured_dbp_psd", "traction/advice"),
         "subscribe": ("roughness/response_psd", "joint_states", "drawbar", "odom"),
     },
+    "preview_estimator": {
+        "publish": ("roughness/preview_psd", "preview/roughness/enveloped_psd", "preview/roughness/response_psd",
+                    "preview/traction/state", "preview/traction/eta_n", "preview/traction/advice"),
+        "subscribe": ("points", "odom", "joint_states", "tyre_pressure", "traction/state"),
+    },
 }
 # What every rclpy node needs besides its own topics (absolute names).
 NODE_INFRASTRUCTURE = {
