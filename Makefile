@@ -13,7 +13,7 @@ setup: $(STAMP)
 $(STAMP): setup.py setup.cfg package.xml
 	@echo "make: creating $(VENV) and installing roughtrac with its ROS 2 Jazzy wheels and test tools (about 2 minutes)"
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --disable-pip-version-check --progress-bar on -e '.[ros,bags,security,fleet,test]'
+	$(BIN)/pip install --disable-pip-version-check --progress-bar on -e '.[ros,bags,security,fleet,view,test]'
 	touch $@
 
 # The node graph (four nodes, one process) drives over the bundled class-D sample road and

@@ -15,11 +15,13 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*", "benchmarks"]),
+    package_data={PACKAGE: ["cab.html"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/config/tyres", glob("config/tyres/*.yaml") + glob("config/tyres/*.md")),
+        (f"share/{PACKAGE}/config/foxglove", glob("config/foxglove/*.json")),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
         (f"share/{PACKAGE}/msg_defs", glob("msg_defs/*.yaml") + glob("msg_defs/*.md")),
     ],
@@ -30,12 +32,15 @@ setup(
         "ros": ROS,
         "bags": ["rosbags>=0.11"],
         "security": ["cryptography>=41"],
+        # roughtrac view: Foxglove's WebSocket protocol (foxglove-sdk) and the cab page.
+        "view": ["foxglove-sdk>=0.30,<1"],
         # roughtrac batch: Parquet datasets on a Dask cluster (local by default).
         "fleet": ["pyarrow>=14", "dask[distributed]>=2024.1", "rosbags>=0.11"],
         # The checks `make test` runs: pinned, so a new release's new rule never breaks CI by surprise.
         "test": ["pytest>=7", "pytest-timeout>=2", "hypothesis>=6", "ros-jazzy-domain-coordinator", "colcon-common-extensions",
                  "cryptography>=41", "mypy==2.4.1", "ruff==0.17.7", "types-PyYAML",
-                 "duckdb>=1.0"],  # the fleet tests read datasets as analysts do
+                 "duckdb>=1.0",  # the fleet tests read datasets as analysts do
+                 "websockets>=12"],  # the view test speaks Foxglove's protocol as a client
     },
     zip_safe=True,
     maintainer="roughtrac developers",

@@ -69,8 +69,8 @@ def _run(argv: Sequence[str]) -> int:
         raise RoughtracError(f"{misplaced} comes after --ros-args, where ROS would read it: put roughtrac's options "
                              f"first (roughtrac {args.command} {misplaced} … --ros-args -p name:=value)")
     args.ros_args = ros_args
-    if ros_args and args.command not in ("run", "record") and not getattr(args, "live", False):
-        raise RoughtracError(f"--ros-args is for run, record and replay --live, not {args.command!r}")
+    if ros_args and args.command not in ("run", "record", "view") and not getattr(args, "live", False):
+        raise RoughtracError(f"--ros-args is for run, record, view and replay --live, not {args.command!r}")
     return int(args.func(args) or 0)
 
 

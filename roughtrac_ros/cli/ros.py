@@ -61,4 +61,26 @@ def register(sub: Any) -> None:
                    help="run the lifecycle variants, unconfigured, for a lifecycle manager to bring up")
     p.add_argument("--vehicle", metavar="FILE", help="a vehicle file (config/vehicle.yaml): a chain per wheel and the vehicle node")
     p.add_argument("--processes", action="store_true", help="with --vehicle: one process per node (this one monitors them)")
+    add_view_options(p, "--view", "with the live view: Foxglove and the cab page (see roughtrac view)")
     p.set_defaults(func=ros_command("roughtrac_ros.nodes.graph", "cmd_run"))
+
+    p = sub.add_parser("view", help="serve the running graph's outputs to Foxglove (WebSocket) and a page for the cab (HTTP)")
+    p.add_argument("--duration", type=number("--duration", 0.0, 1e7, "s", low_open=True), default=None,
+                   help="stop after this many seconds (default: until SIGINT/SIGTERM)")
+    add_view_options(p)
+    p.set_defaults(func=ros_command("roughtrac_ros.nodes.graph", "cmd_view"))
+
+
+def add_view_options(p: Any, switch: str = "", help_text: str = "") -> None:
+    """The live view's ports and address (``switch``: a flag that turns the view on, for run)."""
+    if switch:
+        p.add_argument(switch, action="store_true", help=help_text)
+    p.add_argument("--port", type=number("--port", 0, 65535), default=8765, help="Foxglove WebSocket port (default 8765)")
+    p.add_argument("--http-port", type=number("--http-port", 0, 65535), default=8080, help="the cab page's port (default 8080)")
+    p.add_argument("--bind", default="127.0.0.1",
+                   help="address both bind to (default 127.0.0.1: this machine only; 0.0.0.0 for the vehicle's network)")
+
+
+def view_parameters(args: argparse.Namespace) -> list[str]:
+    """The view node's ROS arguments from the CLI's options."""
+    return ["-p", f"view_port:={int(args.port)}", "-p", f"view_http_port:={int(args.http_port)}", "-p", f"view_bind:={args.bind}"]

@@ -178,7 +178,14 @@ PREVIEW = {
     "preview_max_gap": Spec(1.0, "a run of empty bins longer than this leaves a stretch without preview (occluded or sparse) [m]",
                             0.005, 100.0),
 }
-ALL = TYRE | ENVELOPE | BAND | COMMON | OPERATING | PROFILE | INERTIAL | PREVIEW | TRACK | VEHICLE
+# The live view (nodes/view.py): Foxglove and the cab page, read at start.
+VIEW = {
+    "view_port": Spec(8765, "Foxglove WebSocket port (0 = any free one) [1] (read at start)", 0, 65535),
+    "view_http_port": Spec(8080, "the cab page's HTTP port (0 = any free one) [1] (read at start)", 0, 65535),
+    "view_bind": Spec("127.0.0.1", "the address both servers bind to: localhost unless the vehicle's network should see them (read at start)"),
+    "view_stale_after": Spec(3.0, "the cab page's banner says the inputs are stale after this long without a state [s]", 0.1, 3600.0),
+}
+ALL = TYRE | ENVELOPE | BAND | COMMON | OPERATING | PROFILE | INERTIAL | PREVIEW | TRACK | VEHICLE | VIEW
 
 
 # Parameters that only mean something together: each pair must hold low < high wherever both are

@@ -191,10 +191,10 @@ def run_processes(spec: VehicleSpec, ros_args: list[str], duration: float | None
 
 
 def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool = True, period: float = 1.0,
-              managed: bool = False, vehicle: VehicleSpec | None = None) -> int:
+              managed: bool = False, vehicle: VehicleSpec | None = None, view: list[str] | None = None) -> int:
     """Spin the composed graph (or ``vehicle``'s) until SIGINT/SIGTERM or ``duration`` seconds; 0
     on a clean stop. ``managed``: the lifecycle nodes, left unconfigured for the vehicle's
-    lifecycle manager."""
+    lifecycle manager. ``view``: the live view's parameters (None: no view)."""
     init_context(["roughtrac"] + ros_args)
     executor = PoolExecutor(num_threads=2)  # one per core: more threads only contend for the GIL
     nodes: list[Node] = []
@@ -207,6 +207,8 @@ def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool 
             nodes.append(VehicleMonitor(sys.stdout if monitor else None, period, vehicle_rate(vehicle)))
         elif monitor:
             nodes.append(TractionMonitor(sys.stdout, period))
+        if view is not None:
+            nodes.append(_view_node(view))
         for node in nodes:
             executor.add_node(node)
         spin_until_stopped(executor, duration)
@@ -239,15 +241,59 @@ def _drain(executor: MultiThreadedExecutor, timeout: float) -> None:
         pool.shutdown(wait=True)
 
 
+def _view_node(parameters: list[str]) -> Node:
+    """The live view node with the CLI's ports and address (they win over a params file's)."""
+    from rclpy.parameter import Parameter
+
+    from .view import View
+
+    overrides = []
+    for name, value in (a.split(":=", 1) for a in parameters if ":=" in a):
+        overrides.append(Parameter(name, value=int(value) if name.endswith("port") else value))
+    return View(parameter_overrides=overrides)
+
+
+def cmd_view(args: Any) -> int:
+    """``roughtrac view``: the live view alone, beside a graph running elsewhere."""
+    from ..cli.ros import view_parameters
+
+    init_context(["roughtrac"] + args.ros_args)
+    executor = PoolExecutor(num_threads=2)
+    node: Node | None = None
+    try:
+        node = _view_node(view_parameters(args))
+        executor.add_node(node)
+        spin_until_stopped(executor, args.duration)
+    except RoughtracError as exc:
+        print(f"roughtrac: error: {exc}", file=sys.stderr, flush=True)
+        return 2
+    finally:
+        watchdog = teardown_watchdog()
+        if node is not None:
+            executor.remove_node(node)
+        _drain(executor, 2.0)
+        executor.shutdown(timeout_sec=2.0)
+        if node is not None:
+            node.destroy_node()
+        rclpy.utilities.try_shutdown()
+        watchdog.cancel()
+    return 0
+
+
 def cmd_run(args: Any) -> int:
     """``roughtrac run`` (arguments parsed by the CLI)."""
+    from ..cli.ros import view_parameters
+
+    view = view_parameters(args) if args.view else None
     if args.vehicle is None:
         if args.processes:
             raise RoughtracError("--processes runs a vehicle's graph: give --vehicle FILE")
         return run_graph(args.ros_args, duration=args.duration, monitor=not args.quiet, period=args.print_period,
-                         managed=args.managed)
+                         managed=args.managed, view=view)
     spec = load_vehicle(args.vehicle)
     if args.processes:
+        if view is not None:
+            raise RoughtracError("--view runs in the composed graph: leave out --processes, or run roughtrac view beside it")
         return run_processes(spec, args.ros_args, args.duration, not args.quiet, args.print_period, args.managed)
     return run_graph(args.ros_args, duration=args.duration, monitor=not args.quiet, period=args.print_period,
-                     managed=args.managed, vehicle=spec)
+                     managed=args.managed, vehicle=spec, view=view)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
-from ..graph.config import BAND, COMMON, ENVELOPE, INERTIAL, OPERATING, PREVIEW, PROFILE, TRACK, TYRE, VEHICLE, Spec
+from ..graph.config import BAND, COMMON, ENVELOPE, INERTIAL, OPERATING, PREVIEW, PROFILE, TRACK, TYRE, VEHICLE, VIEW, Spec
 
-__all__ = ["BAND", "COMMON", "ENVELOPE", "INERTIAL", "OPERATING", "PREVIEW", "PROFILE", "TRACK", "TYRE", "VEHICLE", "Spec", "descriptor"]
+__all__ = ["BAND", "COMMON", "ENVELOPE", "INERTIAL", "OPERATING", "PREVIEW", "PROFILE", "TRACK", "TYRE", "VEHICLE", "VIEW", "Spec", "descriptor"]
 
 
 def descriptor(spec: Spec, name: str) -> ParameterDescriptor:

@@ -1,0 +1,154 @@
+"""roughtrac_view: the graph's outputs, live, for people. Every frame topic under the node's
+namespace (a vehicle's wheels' and tracks' too, found as they appear), ``/diagnostics`` among
+them, becomes a JSON channel with named fields on a Foxglove WebSocket server (port
+``view_port``), stamped with the frame's own stamp; and one page for the cab is served over HTTP
+(``view_http_port``). Both bind to ``view_bind`` (localhost by default) and are read-only.
+The logic is roughtrac_ros.graph.view; the servers are roughtrac_ros.live_view.
+"""
+
+from __future__ import annotations
+
+if __name__ == "__main__":  # run with python -m: take SIGINT/SIGTERM before the heavy imports (shutdown.py)
+    from roughtrac_ros.nodes.shutdown import install_stop_handlers
+
+    install_stop_handlers()
+
+import sys
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from std_msgs.msg import Float64MultiArray
+
+from ..graph import frames, view
+from ..graph.view import CabView
+from ..live_view import CabServer, FoxgloveChannels
+from .common import DIAGNOSTICS_QOS, OK, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode, spin_main
+from .params import COMMON, VIEW
+
+FLOAT_ARRAY = "std_msgs/msg/Float64MultiArray"
+# A frame topic's last two levels → its layout (the preview's PSD has the profile's layout).
+LAYOUTS = {lay.topic: name for name, lay in frames.definitions().layouts.items()} | {"roughness/preview_psd": "preview_psd"}
+DISCOVERY_PERIOD = 1.0  # s between looks for new frame topics
+
+
+class ViewStage:
+    """The cab page's state and the checks each estimator's /diagnostics gives (no ROS)."""
+
+    def __init__(self, values: dict[str, Any]) -> None:
+        self.cab = CabView(stale_after=values["view_stale_after"])
+        self.checks: dict[str, dict[str, str]] = {}  # namespace → the verdict's checks
+        self.lock = threading.Lock()
+
+    def apply(self, values: dict[str, Any]) -> None:
+        """Adopt new parameters (the servers' ports are read at start)."""
+        self.cab.stale_after = values["view_stale_after"]
+
+
+class ViewLogic(NodeLogic[ViewStage, dict[str, Any]]):
+    """Serves the graph's outputs to Foxglove and to the cab page."""
+
+    NAME = "roughtrac_view"
+    PARAMETERS = VIEW | COMMON
+
+    def build(self, values: dict[str, Any]) -> dict[str, Any]:
+        return {"_config": dict(values)}
+
+    def make_stage(self, config: dict[str, Any]) -> ViewStage:
+        return ViewStage(config)
+
+    def create_interfaces(self) -> None:
+        self.messages_in = RateMeter()
+        self.subscribed: set[str] = set()
+        self.foxglove = FoxgloveChannels(self.p["view_bind"], self.p["view_port"])
+        self.cab_server = CabServer(self.p["view_bind"], self.p["view_http_port"], self._snapshot)
+        self.get_logger().info(f"Foxglove on ws://{self.p['view_bind']}:{self.foxglove.port}, "
+                               f"the cab page on http://{self.p['view_bind']}:{self.cab_server.port}/")
+        self.subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, DIAGNOSTICS_QOS)
+        self._discover()
+        self.timer(DISCOVERY_PERIOD, self._discover, "topic discovery")
+
+    def _release(self) -> None:
+        super()._release()
+        for server in ("foxglove", "cab_server"):
+            if getattr(self, server, None) is not None:
+                getattr(self, server).close()
+                setattr(self, server, None)
+
+    def _snapshot(self) -> dict[str, Any]:
+        with self.stage.lock:
+            return self.stage.cab.snapshot(time.monotonic())
+
+    def _discover(self) -> None:
+        """Subscribe to each frame topic under this namespace not yet taken."""
+        namespace = self.get_namespace().rstrip("/")
+        for name, types in self.get_topic_names_and_types():
+            if name in self.subscribed or FLOAT_ARRAY not in types or not name.startswith(namespace + "/"):
+                continue
+            base = "/".join(name.split("/")[-2:])
+            layout = LAYOUTS.get(base)
+            if layout is None:
+                continue
+            self.subscribed.add(name)
+            self.subscription(Float64MultiArray, name, self._taker(name, layout))
+
+    def _taker(self, topic: str, layout: str) -> Callable[[Float64MultiArray], None]:
+        def take(msg: Float64MultiArray) -> None:
+            self._on_frame(topic, layout, msg)
+
+        return take
+
+    def _on_frame(self, topic: str, layout: str, msg: Float64MultiArray) -> None:
+        frame = frames.decode(msg, frames.layout(view.PSD_ALIAS.get(layout, layout)).name)
+        self.messages_in.tick()
+        relative = topic[len(self.get_namespace().rstrip("/")) + 1:]
+        owner = relative.rsplit("/", 2)[0] if relative.count("/") >= 2 else ""
+        body = view.message(layout, frame, self.stage.checks.get(owner))
+        stamp = int(frame.header.stamp_sec) * 1_000_000_000 + int(frame.header.stamp_nanosec)
+        if self.foxglove is not None:
+            self.foxglove.log(topic, view.schema(layout), body, stamp)
+        with self.stage.lock:
+            self.stage.cab.on_frame(relative, frame, time.monotonic())  # wall time: a replay's paused clock is still stale
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        statuses = []
+        for s in msg.status:
+            values = {kv.key: kv.value for kv in s.values}
+            level = int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level)
+            statuses.append((s.name, level, s.message, values))
+            node = s.name.removeprefix("roughtrac: ")
+            if node.endswith("/efficiency_estimator"):
+                owner = node.removesuffix("/efficiency_estimator").strip("/")
+                self.stage.checks[owner] = {k: v for k, v in values.items() if k.startswith("check_")}
+                with self.stage.lock:
+                    if owner in ("", *self.stage.cab.wheels):
+                        self.stage.cab.on_reasons(s.message if level >= 2 else "")
+        stamp = (int(msg.header.stamp.sec), int(msg.header.stamp.nanosec))
+        if self.foxglove is not None:
+            self.foxglove.log("/diagnostics", view.DIAGNOSTICS_SCHEMA, view.diagnostics_message(stamp, statuses),
+                              stamp[0] * 1_000_000_000 + stamp[1])
+
+    def diagnostic_values(self) -> tuple[Any, str, dict[str, Any]]:
+        values = {"topics": len(self.subscribed), "messages_in": self.messages_in.count, "message_rate_hz": self.messages_in.rate,
+                  "foxglove_port": self.foxglove.port if self.foxglove is not None else 0,
+                  "cab_port": self.cab_server.port if self.cab_server is not None else 0}
+        return OK, f"serving {len(self.subscribed)} topic(s)", values
+
+
+class View(ViewLogic, RoughtracNode):
+    """The plain node."""
+
+
+class ManagedView(ViewLogic, ManagedRoughtracNode):
+    """The lifecycle node."""
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``roughtrac_view`` (``--managed`` for the lifecycle node)."""
+    return spin_main(View, ManagedView, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
