@@ -32,6 +32,7 @@ SECONDS = 8.0
 WARMUP = 4.0  # s: start-up and discovery of four processes, not measured
 ROUNDS = 5  # the median of five p99s: one or two rounds hit by the machine's other load do not decide it
 PY = sys.executable
+VIEW_PORT = 18765  # the view's Foxglove port in the latency rounds (its cab page: the next one)
 
 
 def clock_ticks() -> int:
@@ -156,6 +157,91 @@ def cpu_under_load(subscriber_args: list[str], seconds: float = 10.0, load_mode:
     return used / seconds
 
 
+class ViewClient:
+    """Watches the live view as people would: a Foxglove client subscribed to every channel, and the
+    cab page's state fetched twice a second (so the view's cost is measured at work, not idle)."""
+
+    def __init__(self, ws_port: int, http_port: int) -> None:
+        import threading
+
+        self.ws_port, self.http_port = ws_port, http_port
+        self.messages = self.pages = 0
+        self.running = True
+        self.threads = [threading.Thread(target=self._foxglove, daemon=True), threading.Thread(target=self._page, daemon=True)]
+        for t in self.threads:
+            t.start()
+
+    def _foxglove(self) -> None:
+        import asyncio
+        import json
+
+        import websockets
+
+        async def go() -> None:
+            while self.running:
+                try:
+                    async with websockets.connect(f"ws://127.0.0.1:{self.ws_port}", subprotocols=["foxglove.sdk.v1"]) as ws:
+                        while self.running:
+                            raw = await asyncio.wait_for(ws.recv(), 1.0)
+                            if isinstance(raw, str) and json.loads(raw)["op"] == "advertise":
+                                subs = [{"id": c["id"], "channelId": c["id"]} for c in json.loads(raw)["channels"]]
+                                await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                            elif not isinstance(raw, str):
+                                self.messages += 1
+                except (OSError, asyncio.TimeoutError, websockets.WebSocketException):
+                    await asyncio.sleep(0.2)
+
+        asyncio.run(go())
+
+    def _page(self) -> None:
+        import urllib.request
+
+        while self.running:
+            try:
+                urllib.request.urlopen(f"http://127.0.0.1:{self.http_port}/state.json", timeout=1).read()
+                self.pages += 1
+            except OSError:
+                pass
+            time.sleep(0.5)
+
+    def close(self) -> None:
+        self.running = False
+        for t in self.threads:
+            t.join(3.0)
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def view_cost(seconds: float = 10.0) -> tuple[float, float, int, int]:
+    """(CPU of the composed graph at 10 states/s with the view watched, without the view) [share of a
+    core], and what the watcher received (Foxglove messages, page fetches)."""
+    params = ["-p", "road_class:=D", "-p", "publish_rate:=10.0"]
+    used = []
+    client = None
+    for view in (True, False):
+        ws, http = free_port(), free_port()
+        extra = ["--view", "--port", str(ws), "--http-port", str(http)] if view else []
+        proc = spawn([PY, "-m", "roughtrac_ros.cli", "run", "--quiet", *extra, "--ros-args", *params])
+        time.sleep(WARMUP)
+        if view:
+            client = ViewClient(ws, http)
+            time.sleep(1.0)
+        start = cpu_seconds(proc.pid)
+        time.sleep(seconds)
+        used.append((cpu_seconds(proc.pid) - start) / seconds)
+        if view and client is not None:
+            client.close()
+        stop([proc])
+    assert client is not None
+    return used[0], used[1], client.messages, client.pages
+
+
 def configurations() -> dict[str, tuple[list[list[str]], str]]:
     """name → (process command lines, the topic whose stamps the sink takes)."""
     bare = [PY, str(HERE / "bare_ros.py"), "relay-graph"]
@@ -168,6 +254,8 @@ def configurations() -> dict[str, tuple[list[list[str]], str]]:
         "bare relay, composed": ([bare + ["composed", str(RATE)]], "hop3"),
         "roughtrac, composed (run)": ([run + GRAPH_PARAMS], "traction/state"),
         "roughtrac, 4 processes, new road per frame": ([node_args(n, changing) for n in nodes], "traction/state"),
+        "roughtrac, composed (run) + view": ([run[:-1] + ["--view", "--port", str(VIEW_PORT), "--http-port", str(VIEW_PORT + 1),
+                                                         "--ros-args"] + GRAPH_PARAMS], "traction/state"),
     }
 
 
@@ -180,10 +268,14 @@ def main() -> int:
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         for _ in range(ROUNDS):
             for name, (args, topic_name) in configurations().items():
+                watch = ViewClient(VIEW_PORT, VIEW_PORT + 1) if name.endswith("+ view") else None
                 rounds.setdefault(name, []).append(measure(args, topic_name, rss=name.endswith("(run)")))
+                if watch is not None:
+                    watch.close()
         stock = measure([[PY, str(HERE / "bare_ros.py"), "relay-graph", "composed-stock", str(RATE)]], "hop3")
         cpu_bare = cpu_under_load([PY, str(HERE / "bare_ros.py"), "subscriber"])
         cpu_ours = cpu_under_load(node_args("profile_publisher", ["-p", "source:=range", "-p", "grid_dx:=0.005"]))
+        view_on, view_off, view_messages, view_pages = view_cost()
         cloud_bare = cpu_under_load([PY, str(HERE / "bare_ros.py"), "cloud-subscriber"], load_mode="cloud-load")
         cloud_ours = cpu_under_load(node_args("preview_estimator", ["-p", "points_x:=1.0", "-p", "points_z:=1.8"]),
                                     load_mode="cloud-load")
@@ -220,6 +312,13 @@ def main() -> int:
     print(f"  CPU at 10 Hz lidar clouds of 32 768 points + 20 Hz odom: preview_estimator {cloud_ours * 100:.1f} % of a core "
           f"(decoding, placing, a preview and its η_n every 5 m), bare subscriber taking the same clouds "
           f"{cloud_bare * 100:.1f} %: {cloud_ours / cloud_bare:.2f}×")
+    share = view_on - view_off
+    print(f"  the live view at 10 states/s, watched by a Foxglove client on every channel ({view_messages} messages) and the "
+          f"cab page ({view_pages} fetches): composed graph {view_on * 100:.1f} % of a core with it, {view_off * 100:.1f} % "
+          f"without: the view {share * 100:.1f} % (aim ≤ 10 %: {'met' if share <= 0.10 else 'MISSED'})")
+    ratio = median("roughtrac, composed (run) + view", "p99") / median("bare relay, composed", "p99")
+    print(f"  p99 roughtrac, composed (run) + view (watched) / bare relay, composed: {ratio:.2f}× "
+          f"(aim ≤ 1.5×: {'met' if ratio <= 1.5 else 'MISSED'})")
     rss = max(r["rss_mb"] for r in rounds["roughtrac, composed (run)"])
     print(f"  RSS of the composed graph: {rss:.0f} MB, the largest of the rounds (aim < 160 MB: {'met' if rss < 160 else 'MISSED'})")
     return 0

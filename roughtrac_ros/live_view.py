@@ -15,39 +15,76 @@ from typing import Any
 from .model.errors import RoughtracError
 
 
-class FoxgloveChannels:
-    """A Foxglove WebSocket server and a JSON channel per topic, made on the topic's first message."""
+def _foxglove() -> Any:
+    try:
+        import foxglove
+    except ImportError as exc:  # the view extra
+        raise RoughtracError("the live view needs foxglove-sdk: pip install 'roughtrac_ros[view]'") from exc
+    return foxglove
 
-    def __init__(self, bind: str, port: int) -> None:
-        try:
-            import foxglove
-        except ImportError as exc:  # the view extra
-            raise RoughtracError("the live view needs foxglove-sdk: pip install 'roughtrac_ros[view]'") from exc
-        self._foxglove = foxglove
-        self.context = foxglove.Context()
-        try:
-            self.server = foxglove.start_server(name="roughtrac", host=bind, port=port, capabilities=[], context=self.context)
-        except Exception as exc:
-            raise RoughtracError(f"the Foxglove server cannot listen on {bind}:{port}: {exc}") from None
+
+class JsonChannels:
+    """A JSON channel per topic in a Foxglove context, made on the topic's first message."""
+
+    def __init__(self) -> None:
+        self._foxglove = _foxglove()
+        self.context = self._foxglove.Context()
         self.channels: dict[str, Any] = {}
         self.lock = threading.Lock()
+
+    def log(self, topic: str, schema: dict[str, Any] | Callable[[], dict[str, Any]], message: dict[str, Any],
+            log_time_ns: int) -> None:
+        """Send ``message`` on ``topic``'s channel, stamped ``log_time_ns`` (``schema``, or what makes it, is
+        read for the topic's first message only)."""
+        with self.lock:
+            channel = self.channels.get(topic)
+            if channel is None:
+                spec = schema() if callable(schema) else schema
+                channel = self.channels[topic] = self._foxglove.Channel(topic, schema=spec, context=self.context)
+        channel.log(message, log_time=log_time_ns)
+
+    def log_frame(self, topic: str, frame: Any, log_time_ns: int, checks: dict[str, str] | None = None) -> bool:
+        """A frame of ``topic`` (absolute) as its named-field message; False for a topic that is no frame's."""
+        from .graph import view
+
+        layout = view.layout_of(topic)
+        if layout is None:
+            return False
+        self.log(topic, lambda: view.schema(layout), view.message(layout, frame, checks), log_time_ns)
+        return True
+
+
+class FoxgloveChannels(JsonChannels):
+    """A Foxglove WebSocket server for the channels."""
+
+    def __init__(self, bind: str, port: int) -> None:
+        super().__init__()
+        try:
+            self.server = self._foxglove.start_server(name="roughtrac", host=bind, port=port, capabilities=[],
+                                                      context=self.context)
+        except Exception as exc:
+            raise RoughtracError(f"the Foxglove server cannot listen on {bind}:{port}: {exc}") from None
 
     @property
     def port(self) -> int:
         """The port it listens on (the one asked for, or the system's pick for 0)."""
         return int(self.server.port)
 
-    def log(self, topic: str, schema: dict[str, Any], message: dict[str, Any], log_time_ns: int) -> None:
-        """Send ``message`` on ``topic``'s channel, stamped ``log_time_ns``."""
-        with self.lock:
-            channel = self.channels.get(topic)
-            if channel is None:
-                channel = self.channels[topic] = self._foxglove.Channel(topic, schema=schema, context=self.context)
-        channel.log(message, log_time=log_time_ns)
-
     def close(self) -> None:
         """Stop the server."""
         self.server.stop()
+
+
+class ViewRecording(JsonChannels):
+    """The channels written to an MCAP file, as Foxglove opens it: the live view's, from a replay."""
+
+    def __init__(self, path: Any) -> None:
+        super().__init__()
+        self.writer = self._foxglove.open_mcap(str(path), allow_overwrite=True, context=self.context)
+
+    def close(self) -> None:
+        """Finish the file."""
+        self.writer.close()
 
 
 def cab_page() -> bytes:

@@ -5,7 +5,6 @@ synthetic lidar's previews against the wheel's later drive-over."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -13,22 +12,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from roughtrac_ros.bag.cdr import Cloud
 from roughtrac_ros.graph.config import defaults
 from roughtrac_ros.graph.errors import FrameError
 from roughtrac_ros.graph.points import FLOAT32, FLOAT64, decode_xyz
 from roughtrac_ros.graph.preview import PreviewConfig, PreviewStage
 from roughtrac_ros.model.preview import Mount, Pose, TrackMap, rpy_matrix
-
-
-@dataclass(frozen=True)
-class Cloud:
-    fields: tuple[tuple[str, int, int, int], ...]
-    height: int
-    width: int
-    point_step: int
-    row_step: int
-    is_bigendian: bool
-    data: bytes
 
 
 def _pack(xyz: np.ndarray, rows: int, kinds: tuple[int, int, int], order: str, pad: int, row_pad: int,

@@ -193,3 +193,55 @@ def test_foxglove_clients_see_the_advertised_schemas_and_the_published_states():
         assert conforms({"stamp": {"sec": 1, "nsec": 2}, "status": []}, DIAGNOSTICS_SCHEMA)
     finally:
         graph.close()
+
+
+def _paths(node) -> list[str]:
+    """Every message path in a Foxglove layout (a string naming a /topic and perhaps .fields)."""
+    if isinstance(node, dict):
+        return [p for key, value in node.items() if key not in ("layout",) for p in _paths(value)]
+    if isinstance(node, list):
+        return [p for item in node for p in _paths(item)]
+    return [node] if isinstance(node, str) and node.startswith("/") else []
+
+
+def test_every_path_of_the_foxglove_layout_names_a_channel_field_we_publish(tmp_path):
+    """config/foxglove/roughtrac.json reads only what the view's channels (and the replay's view
+    MCAP) carry: each /topic is a channel, each .field in its schema; the panels are all placed."""
+    from pathlib import Path
+
+    from roughtrac_ros.graph.view import layout_of
+
+    doc = json.loads((Path(__file__).resolve().parents[1] / "config" / "foxglove" / "roughtrac.json").read_text())
+    paths = _paths(doc["configById"])
+    assert len(paths) >= 12
+    for path in paths:
+        topic, _, fields = path.partition(".")
+        spec = DIAGNOSTICS_SCHEMA if topic == "/diagnostics" else schema(layout_of(topic) or "missing")
+        for name in [f for f in fields.split(".") if f]:
+            assert name in spec["properties"], path
+            spec = spec["properties"][name]
+            spec = spec.get("items", spec)
+    placed = json.dumps(doc["layout"])
+    assert all(f'"{panel}"' in placed for panel in doc["configById"])
+
+
+def test_a_replay_writes_the_view_channels_to_an_mcap_for_foxglove(tmp_path):
+    pytest.importorskip("foxglove")
+    pytest.importorskip("rosbags")
+    from pathlib import Path
+
+    from roughtrac_ros.bag.mcap import McapFile
+    from roughtrac_ros.bag.replay import replay_offline
+    from roughtrac_ros.graph.config import defaults
+
+    bag = Path(__file__).resolve().parents[1] / "bags" / "rough1_34kPa_3mps"
+    out = tmp_path / "view.mcap"
+    result = replay_offline(bag, None, defaults(), progress=False, view_mcap=out)
+    assert result.view_mcap == out and out.is_file()
+    with McapFile(out) as mcap:
+        topics = {c.topic: c for c in mcap.channels.values()}
+        assert {"/traction/state", "/traction/advice", "/roughness/profile_psd", "/roughness/iri"} <= set(topics)
+        assert all(c.encoding == "json" for c in topics.values())
+        states = [json.loads(bytes(data)) for chunk in mcap.chunks() for channel, _, data in mcap.messages(chunk)
+                  if channel == topics["/traction/state"].id]
+    assert [s["eta_n"] for s in states] == [e.eta_n for e in result.estimates]

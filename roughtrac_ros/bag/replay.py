@@ -27,6 +27,7 @@ from ..graph.profile import ProfileConfig, ProfileStage, iso_letter
 from ..graph.vehicle import VehicleSpec, VehicleStage, track_values, wheel_values
 from ..model.errors import RoughtracError
 from ..model.validity import LEVELS, Validity
+from ..outputs import OutputKind, Staged, checked_target
 from .cdr import flat
 from .io import INPUT_TYPES, BagError, BagReader, BagWriter, build
 
@@ -90,6 +91,7 @@ class ReplayResult:
     mount: dict[str, Any] = field(default_factory=dict)  # how the ranger's heights were taken (ProfileStage.mount_values)
     preview: dict[str, Any] = field(default_factory=dict)  # the lidar's previews and their checks (PreviewStage.values)
     checks: list[PreviewCheck] = field(default_factory=list)  # each preview against the drive-over
+    view_mcap: Path | None = None  # the live view's channels of this replay, for Foxglove
 
     def summary(self) -> dict[str, Any]:
         """Road class, η_n mean and range, throughput."""
@@ -121,6 +123,8 @@ class ReplayResult:
         }
         if self.output is not None:
             out["output"] = str(self.output)
+        if self.view_mcap is not None:
+            out["view_mcap"] = str(self.view_mcap)
         return out
 
 
@@ -133,7 +137,10 @@ class Chain:
         self.wheel = WheelChain(values)
         self.envelope, self.response, self.efficiency = self.wheel.envelope, self.wheel.response, self.wheel.efficiency
         self.rejected = self.wheel.rejected
-        self.preview = PreviewChain(PreviewConfig.build(values)) if values["use_points"] else None
+        # The lidar's preview, made at the bag's first cloud (a bag without one pays nothing for it).
+        self.preview_config = PreviewConfig.build(values) if values["use_points"] else None
+        self.preview: PreviewChain | None = None
+        self.last_odom: tuple[float, tuple[float, float, float], tuple[float, float, float, float] | None, float] | None = None
 
     TOPICS = ("range", "odom", "tyre_pressure", "joint_states", "drawbar", "imu", "points")  # what the graph subscribes to
 
@@ -153,13 +160,18 @@ class Chain:
             elif topic == "imu":
                 self.profile.on_imu(r.stamp, r.force, r.orientation, now)
             elif topic == "points":
+                if self.preview is None and self.preview_config is not None:
+                    self.preview = PreviewChain(self.preview_config)
+                    if self.last_odom is not None:
+                        self.preview.stage.on_odom(*self.last_odom)
                 if self.preview is not None:
                     out += self.preview.on_points(r.stamp, r.cloud, now)
             else:
                 if topic == "odom":
                     self.profile.on_odom(math.hypot(r.vx, r.vy), now, r.stamp)
+                    self.last_odom = (math.hypot(r.vx, r.vy), r.position, r.orientation, r.stamp)
                     if self.preview is not None:
-                        self.preview.stage.on_odom(math.hypot(r.vx, r.vy), r.position, r.orientation, r.stamp)
+                        self.preview.stage.on_odom(*self.last_odom)
                 self.wheel.on_input(topic, r, now)
                 if self.preview is not None and topic != "drawbar":
                     self.preview.wheel.on_input(topic, r, now)
@@ -337,15 +349,28 @@ def _drive(bag: str | Path, topics: dict[str, str | None], required: list[str], 
     return _Run(i + 1, bag_seconds, wall, output, reader.unproven)
 
 
+VIEW_MCAP = OutputKind("view MCAP")
+
+
 def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, Any], progress: bool | None = None,
-                   overwrite: bool = False) -> ReplayResult:
-    """Run the chain over ``bag``; write frames and estimates to ``out`` (MCAP) unless None."""
+                   overwrite: bool = False, view_mcap: str | Path | None = None) -> ReplayResult:
+    """Run the chain over ``bag``; write frames and estimates to ``out`` (MCAP) unless None, and
+    to ``view_mcap`` the live view's named-field JSON channels of them (for Foxglove) unless None."""
     chain = Chain(values)
     result = ReplayResult()
     profile: list[Frame] = []  # the latest profile window (a held one, track_offset or input_margin, goes on later)
+    staged = recording = None
+    if view_mcap is not None:
+        from ..live_view import ViewRecording
+
+        staged = Staged(checked_target(view_mcap, VIEW_MCAP, overwrite, [bag]), VIEW_MCAP, overwrite)
+        recording = ViewRecording(staged.path)
 
     def take(topic: str, time_ns: int, msg: Any) -> list[tuple[str, Frame]]:
         produced = chain.feed(topic, msg, time_ns * 1e-9)
+        if recording is not None:
+            for t, frame in produced:
+                recording.log_frame("/" + t, frame, time_ns)
         if produced:
             by_topic = dict(produced)
             if "roughness/profile_psd" in by_topic:
@@ -368,7 +393,16 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
                            f"cover one window_length ({values['window_length']:g} m) of travel, or were all rejected "
                            f"({chain.profile.dropped_readings} out of range, {dict(chain.rejected) or 'none'} dropped)")
 
-    _drive(bag, {t: INPUT_TYPES[t] for t in Chain.TOPICS}, ["range"], out, overwrite, progress, take, check).record(result)
+    try:
+        _drive(bag, {t: INPUT_TYPES[t] for t in Chain.TOPICS}, ["range"], out, overwrite, progress, take, check).record(result)
+    except BaseException:
+        if staged is not None and recording is not None:
+            recording.close()
+            staged.discard()
+        raise
+    if staged is not None and recording is not None:
+        recording.close()
+        result.view_mcap = staged.commit()
     result.rejected = chain.rejected
     result.dropped_readings = chain.profile.dropped_readings
     result.range_readings_lost = chain.profile.gaps.lost

@@ -56,8 +56,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
     out = None if args.no_output else (args.out if args.out is not None else default)
     progress = False if args.no_progress else None
     if args.vehicle:
+        if args.view_mcap:
+            raise RoughtracError("--view-mcap is for a single-wheel replay: the vehicle's is not written yet")
         return _replay_vehicle(args, values, out, progress)
-    result = replay_offline(args.bag, out, values, progress=progress, overwrite=args.overwrite)
+    result = replay_offline(args.bag, out, values, progress=progress, overwrite=args.overwrite, view_mcap=args.view_mcap)
     s = result.summary()
     _warn_unproven(s)
     if args.json:
@@ -75,6 +77,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     _preview_line(s["preview"])
     if "output" in s:
         print(f"  wrote {s['output']}")
+    if "view_mcap" in s:
+        print(f"  wrote {s['view_mcap']} (the live view's channels, for Foxglove and config/foxglove/roughtrac.json)")
     if s["invalid_windows"]:
         reasons = sorted({r for w in s["invalid_windows"] for r in w["reasons"].split(", ") if r})
         warn(f"{len(s['invalid_windows'])} of {s['windows']} windows are outside the model's assumptions "
@@ -154,6 +158,8 @@ def register(sub: Any) -> None:
                    help="with --live: seconds to wait for a subscriber on every topic (default 3)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--vehicle", metavar="FILE", help="a vehicle file (config/vehicle.yaml): one chain per wheel and the vehicle's η_n")
+    p.add_argument("--view-mcap", metavar="FILE", help="also write the live view's named-field JSON channels to this MCAP, "
+                   "for Foxglove and its layout config/foxglove/roughtrac.json (needs the view extra)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_replay)
 

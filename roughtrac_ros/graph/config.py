@@ -184,6 +184,8 @@ VIEW = {
     "view_http_port": Spec(8080, "the cab page's HTTP port (0 = any free one) [1] (read at start)", 0, 65535),
     "view_bind": Spec("127.0.0.1", "the address both servers bind to: localhost unless the vehicle's network should see them (read at start)"),
     "view_stale_after": Spec(3.0, "the cab page's banner says the inputs are stale after this long without a state [s]", 0.1, 3600.0),
+    "view_psd_rate": Spec(2.0, "PSD frames per second and topic sent to Foxglove (states, advice and diagnostics go at their own "
+                               "rate): a PSD is read by eye, and its arrays are most of the view's cost [Hz]", 0.01, 1000.0),
 }
 ALL = TYRE | ENVELOPE | BAND | COMMON | OPERATING | PROFILE | INERTIAL | PREVIEW | TRACK | VEHICLE | VIEW
 

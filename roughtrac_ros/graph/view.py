@@ -15,6 +15,9 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
+from ..model.iso8608 import CLASSES, N0, WAVINESS, class_limits
 from ..model.validity import LEVELS
 from . import frames
 from .frames import Frame
@@ -24,6 +27,16 @@ from .timing import frame_time
 HISTORY_SECONDS = 300.0  # the cab page's plot: the last 5 minutes
 PSD_LAYOUTS = {"profile_psd": "psd_y1", "enveloped_psd": "psd_y2", "response_psd": "psd_z", "measured_dbp_psd": "psd_dbp",
                "preview_psd": "psd_y1"}
+
+
+# The ISO 8608 class boundaries a road PSD is read against: "A_B" is the line between A and B.
+CLASS_LINES = {f"{a}_{b}": class_limits(b)[0] for a, b in zip(CLASSES, CLASSES[1:])}
+
+
+def class_lines(omega: np.ndarray) -> dict[str, list[float]]:
+    """Each ISO 8608 class boundary Gd·(Ω/n0)^-w [m³] at the PSD's spatial frequencies [c/m] (§5.3)."""
+    shape = (np.asarray(omega, dtype=float) / N0) ** -WAVINESS
+    return {name: (gd * shape).tolist() for name, gd in CLASS_LINES.items()}
 
 
 def _number(unit: str, doc: str = "") -> dict[str, Any]:
@@ -49,6 +62,9 @@ def schema(layout: str) -> dict[str, Any]:
                   "density": {"type": "array", "items": {"type": "number"}, "description": f"{column.name} [{column.unit}]"},
                   "frequency_unit": {"type": "string"}, "density_unit": {"type": "string"},
                   "speed": _number("m/s"), "pressure": _number("Pa")}
+        if axis.unit == "c/m":
+            props["iso_8608"] = {"type": "object", "description": "the ISO 8608 class boundaries at frequency [m^3]",
+                                 "properties": {k: {"type": "array", "items": {"type": "number"}} for k in CLASS_LINES}}
     elif lay.row_labels:
         props["wheels"] = {"type": "array", "items": {"type": "object", "properties": {"name": {"type": "string"}} | {
             c.name: _number(c.unit) for c in lay.columns}}}
@@ -64,6 +80,13 @@ def schema(layout: str) -> dict[str, Any]:
 
 
 PSD_ALIAS = {"preview_psd": "profile_psd"}  # the preview's frames have the profile's layout
+# A frame topic's last two levels → its layout.
+LAYOUTS = {lay.topic: name for name, lay in frames.definitions().layouts.items()} | {"roughness/preview_psd": "preview_psd"}
+
+
+def layout_of(topic: str) -> str | None:
+    """The layout of a frame topic (a wheel's or track's under its namespace), None if it is none."""
+    return LAYOUTS.get("/".join(topic.strip("/").split("/")[-2:]))
 DIAGNOSTICS_SCHEMA = {"type": "object", "title": "roughtrac.diagnostics", "properties": {
     "stamp": STAMP, "status": {"type": "array", "items": {"type": "object", "properties": {
         "name": {"type": "string"}, "level": {"type": "integer"}, "level_name": {"type": "string"},
@@ -86,9 +109,11 @@ def message(layout: str, frame: Frame, checks: dict[str, str] | None = None) -> 
         lay = frames.layout(PSD_ALIAS.get(layout, layout))
         column = next(c for c in lay.columns if c.name == PSD_LAYOUTS[layout])
         assert lay.axis is not None  # a PSD layout is a table
-        out |= {"frequency": [float(x) for x in frame.rows], "density": [float(x) for x in frame.column(column.name)],
+        out |= {"frequency": frame.rows.tolist(), "density": frame.column(column.name).tolist(),
                 "frequency_unit": lay.axis.unit, "density_unit": column.unit, "speed": _clean(h.speed),
                 "pressure": _clean(h.inflation_pressure)}
+        if lay.axis.unit == "c/m":
+            out["iso_8608"] = class_lines(frame.rows)
     elif frame.labels:
         out["wheels"] = [{"name": name} | {c: _clean(float(frame.column(c)[i])) for c in frame.values}
                          for i, name in enumerate(frame.labels)]

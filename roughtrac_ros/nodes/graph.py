@@ -28,13 +28,16 @@ from .common import FRAME_QOS, init_context, topic
 from .efficiency_estimator import EfficiencyEstimator, ManagedEfficiencyEstimator
 from .enveloping_filter import EnvelopingFilter, ManagedEnvelopingFilter
 from .executor import LeanExecutor, PoolExecutor
+from .preview_estimator import ManagedPreviewEstimator, PreviewEstimator
 from .profile_publisher import ManagedProfilePublisher, ProfilePublisher
 from .shutdown import spin_until_stopped, stop_requested, teardown_watchdog
 from .tyre_response import ManagedTyreResponse, TyreResponse
 from .vehicle_efficiency import ManagedVehicleEfficiency, VehicleEfficiency
 
-NODES = (ProfilePublisher, EnvelopingFilter, TyreResponse, EfficiencyEstimator)
-MANAGED = (ManagedProfilePublisher, ManagedEnvelopingFilter, ManagedTyreResponse, ManagedEfficiencyEstimator)
+# The preview from a lidar runs beside the chain; with no points topic it waits and costs nothing.
+NODES = (ProfilePublisher, EnvelopingFilter, TyreResponse, EfficiencyEstimator, PreviewEstimator)
+MANAGED = (ManagedProfilePublisher, ManagedEnvelopingFilter, ManagedTyreResponse, ManagedEfficiencyEstimator,
+           ManagedPreviewEstimator)
 CLASSES: dict[str, tuple[type, type]] = {
     "profile_publisher": (ProfilePublisher, ManagedProfilePublisher),
     "enveloping_filter": (EnvelopingFilter, ManagedEnvelopingFilter),

@@ -87,6 +87,8 @@ class PreviewEstimatorLogic(NodeLogic[PreviewChain, PreviewConfig]):
         self.stage.wheel.envelope.on_pressure(float(msg.fluid_pressure), self.now(), stamp_of(msg))
 
     def _on_actual(self, msg: Float64MultiArray) -> None:
+        if not self.stage.stage.expected:
+            return  # no preview waits for this stretch (no lidar, or not yet): not worth a decode
         check = self.stage.stage.on_actual(frames.decode(msg, "traction_state"))
         if check is not None and abs(check.error) > 0.05:
             self.get_logger().warn(f"preview of the stretch ending at {check.distance:.0f} m was off by {check.error:+.3f} in η_n "

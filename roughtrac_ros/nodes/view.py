@@ -13,6 +13,7 @@ if __name__ == "__main__":  # run with python -m: take SIGINT/SIGTERM before the
 
     install_stop_handlers()
 
+import math
 import sys
 import threading
 import time
@@ -29,8 +30,6 @@ from .common import DIAGNOSTICS_QOS, OK, ManagedRoughtracNode, NodeLogic, RateMe
 from .params import COMMON, VIEW
 
 FLOAT_ARRAY = "std_msgs/msg/Float64MultiArray"
-# A frame topic's last two levels → its layout (the preview's PSD has the profile's layout).
-LAYOUTS = {lay.topic: name for name, lay in frames.definitions().layouts.items()} | {"roughness/preview_psd": "preview_psd"}
 DISCOVERY_PERIOD = 1.0  # s between looks for new frame topics
 
 
@@ -62,6 +61,8 @@ class ViewLogic(NodeLogic[ViewStage, dict[str, Any]]):
     def create_interfaces(self) -> None:
         self.messages_in = RateMeter()
         self.subscribed: set[str] = set()
+        self.psd_sent: dict[str, float] = {}  # topic → when its last PSD went out [s, monotonic]
+        self.psd_skipped = 0
         self.foxglove = FoxgloveChannels(self.p["view_bind"], self.p["view_port"])
         self.cab_server = CabServer(self.p["view_bind"], self.p["view_http_port"], self._snapshot)
         self.get_logger().info(f"Foxglove on ws://{self.p['view_bind']}:{self.foxglove.port}, "
@@ -87,8 +88,7 @@ class ViewLogic(NodeLogic[ViewStage, dict[str, Any]]):
         for name, types in self.get_topic_names_and_types():
             if name in self.subscribed or FLOAT_ARRAY not in types or not name.startswith(namespace + "/"):
                 continue
-            base = "/".join(name.split("/")[-2:])
-            layout = LAYOUTS.get(base)
+            layout = view.layout_of(name)
             if layout is None:
                 continue
             self.subscribed.add(name)
@@ -101,14 +101,19 @@ class ViewLogic(NodeLogic[ViewStage, dict[str, Any]]):
         return take
 
     def _on_frame(self, topic: str, layout: str, msg: Float64MultiArray) -> None:
-        frame = frames.decode(msg, frames.layout(view.PSD_ALIAS.get(layout, layout)).name)
         self.messages_in.tick()
+        if layout in view.PSD_LAYOUTS:
+            now = time.monotonic()
+            if now - self.psd_sent.get(topic, -math.inf) < 1.0 / self.p["view_psd_rate"]:
+                self.psd_skipped += 1
+                return  # the cab page shows no PSD; Foxglove gets view_psd_rate of them
+            self.psd_sent[topic] = now
+        frame = frames.decode(msg, frames.layout(view.PSD_ALIAS.get(layout, layout)).name)
         relative = topic[len(self.get_namespace().rstrip("/")) + 1:]
         owner = relative.rsplit("/", 2)[0] if relative.count("/") >= 2 else ""
-        body = view.message(layout, frame, self.stage.checks.get(owner))
         stamp = int(frame.header.stamp_sec) * 1_000_000_000 + int(frame.header.stamp_nanosec)
         if self.foxglove is not None:
-            self.foxglove.log(topic, view.schema(layout), body, stamp)
+            self.foxglove.log_frame(topic, frame, stamp, self.stage.checks.get(owner))
         with self.stage.lock:
             self.stage.cab.on_frame(relative, frame, time.monotonic())  # wall time: a replay's paused clock is still stale
 
@@ -132,6 +137,7 @@ class ViewLogic(NodeLogic[ViewStage, dict[str, Any]]):
 
     def diagnostic_values(self) -> tuple[Any, str, dict[str, Any]]:
         values = {"topics": len(self.subscribed), "messages_in": self.messages_in.count, "message_rate_hz": self.messages_in.rate,
+                  "psd_frames_not_sent": self.psd_skipped,
                   "foxglove_port": self.foxglove.port if self.foxglove is not None else 0,
                   "cab_port": self.cab_server.port if self.cab_server is not None else 0}
         return OK, f"serving {len(self.subscribed)} topic(s)", values
