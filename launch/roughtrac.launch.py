@@ -4,7 +4,7 @@ Arguments:
   params_file   parameters for every node (default: the package's config/roughtrac.yaml)
   vehicle_file  a vehicle file (config/vehicle.yaml): a profile source per ranger track, a chain
                 per driven wheel under its name and the vehicle node; empty (default): the
-                single-wheel graph of four nodes and the lidar's preview estimator
+                single-wheel graph of four nodes
   namespace     pushed onto every node (e.g. one graph per machine)
   use_sim_time  true when replaying a bag with /clock
   managed       true: the lifecycle variants, left unconfigured for a lifecycle manager
@@ -23,7 +23,7 @@ from launch_ros.actions import Node, PushRosNamespace
 from launch import LaunchDescription
 
 PACKAGE = "roughtrac_ros"
-SINGLE = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator", "preview_estimator")
+SINGLE = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator")
 
 
 def _nodes(context, *args, **kwargs):

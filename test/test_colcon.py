@@ -112,8 +112,7 @@ def test_the_launch_file_names_what_the_install_space_holds(workspace):
         return opaque.kwargs["function"](context)
 
     single = nodes()
-    assert [n.kwargs["executable"] for n in single] == ["profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator",
-                                                        "preview_estimator"]
+    assert [n.kwargs["executable"] for n in single] == ["profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator"]
     vehicle = nodes(vehicle_file=str(share / "config" / "vehicle.yaml"), use_sim_time="true", managed="true")
     assert len(vehicle) == 2 + 3 * 4 + 1
     for node in single + vehicle:
@@ -127,7 +126,7 @@ def test_the_launch_file_names_what_the_install_space_holds(workspace):
     assert ("roughness/profile_psd", "/right/roughness/profile_psd") in rear.kwargs["remappings"]
     assert rear.kwargs["arguments"] == ["--managed"] and {"use_sim_time": True} in rear.kwargs["parameters"]
     (group,) = nodes(namespace="machine1")
-    assert group.args[0][0].args == ("machine1",) and len(group.args[0]) == 6  # the namespace, then the five nodes
+    assert group.args[0][0].args == ("machine1",) and len(group.args[0]) == 5
 
 
 def test_the_vehicle_node_runs_from_the_install_space(workspace):

@@ -61,6 +61,7 @@ def register(sub: Any) -> None:
                    help="run the lifecycle variants, unconfigured, for a lifecycle manager to bring up")
     p.add_argument("--vehicle", metavar="FILE", help="a vehicle file (config/vehicle.yaml): a chain per wheel and the vehicle node")
     p.add_argument("--processes", action="store_true", help="with --vehicle: one process per node (this one monitors them)")
+    p.add_argument("--preview", action="store_true", help="with the lidar's preview estimator (points → the road ahead)")
     add_view_options(p, "--view", "with the live view: Foxglove and the cab page (see roughtrac view)")
     p.set_defaults(func=ros_command("roughtrac_ros.nodes.graph", "cmd_run"))
 
