@@ -96,6 +96,7 @@ def test_the_cab_page_banner_says_stale_inputs_and_where_the_model_does_not_hold
     cab.on_frame("traction/state", _state(0.5, validity=2.0, stamp=(600, 0)), 600.0)
     cab.on_reasons("lift-off: the tyre leaves the ground")
     assert cab.snapshot(600.5)["banner"] == "the model does not hold here: lift-off: the tyre leaves the ground — do not trust η_n"
+    cab.on_frame("preview/traction/state", _state(0.9, stamp=(610, 0)), 601.0)  # the lidar's preview is not a wheel
     cab.on_frame("front_left/traction/state", _state(0.66, stamp=(601, 0)), 601.0)
     assert cab.snapshot(601.0)["wheels"] == [{"name": "front_left", "eta_n": 0.66, "verdict": "ok"}]
     assert math.isfinite(cab.snapshot(601.0)["eta_n"])

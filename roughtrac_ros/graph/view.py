@@ -176,6 +176,8 @@ class CabView:
     def on_frame(self, topic: str, frame: Frame, now: float) -> None:
         """A frame of ``topic`` (a wheel's under its namespace) received at ``now`` (wall-clock
         seconds: staleness is what the crew sees, whatever the graph's clock)."""
+        if topic.startswith("preview/") or topic.endswith("roughness/preview_psd"):
+            return  # the lidar's preview of the road ahead is Foxglove's to show; the cab shows what the wheel meets
         wheel, _, base = topic.rpartition("/traction/") if "/traction/" in topic else ("", "", topic.removeprefix("traction/"))
         if topic.endswith("roughness/iri"):
             self.iri = float(frame.field("iri"))
