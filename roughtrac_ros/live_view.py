@@ -12,6 +12,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
 from typing import Any
 
+from .graph import view
 from .model.errors import RoughtracError
 
 
@@ -45,8 +46,6 @@ class JsonChannels:
 
     def log_frame(self, topic: str, frame: Any, log_time_ns: int, checks: dict[str, str] | None = None) -> bool:
         """A frame of ``topic`` (absolute) as its named-field message; False for a topic that is no frame's."""
-        from .graph import view
-
         layout = view.layout_of(topic)
         if layout is None:
             return False

@@ -12,10 +12,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from roughtrac_ros.bag.cdr import Cloud
 from roughtrac_ros.graph.config import defaults
 from roughtrac_ros.graph.errors import FrameError
-from roughtrac_ros.graph.points import FLOAT32, FLOAT64, decode_xyz
+from roughtrac_ros.graph.points import FLOAT32, FLOAT64, Cloud, decode_xyz
 from roughtrac_ros.graph.preview import PreviewConfig, PreviewStage
 from roughtrac_ros.model.preview import Mount, Pose, TrackMap, rpy_matrix
 

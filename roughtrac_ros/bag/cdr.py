@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
+from ..graph.points import Cloud, cloud_of
 from ..model.inertial import NO_ORIENTATION
 
 LITTLE_ENDIAN_CDR = (b"\x00\x01", b"\x00\x03")  # CDR_LE, PL_CDR_LE
@@ -108,20 +108,6 @@ def read_odometry(data: bytes) -> Reading:
     vx, vy = _F64x2.unpack_from(body, pos)
     _ends_at(body, pos + 8 * (6 + 36))  # twist (linear, angular) and its covariance
     return Reading(_stamp(body), vx=vx, vy=vy, position=(px, py, pz), orientation=(qx, qy, qz, qw))
-
-
-@dataclass(frozen=True)
-class Cloud:
-    """What a sensor_msgs/PointCloud2 says of its points: fields (name, offset, datatype, count),
-    rows × columns, bytes per point and per row, byte order, and the points' bytes."""
-
-    fields: tuple[tuple[str, int, int, int], ...]
-    height: int
-    width: int
-    point_step: int
-    row_step: int
-    is_bigendian: bool
-    data: bytes | memoryview
 
 
 def read_point_cloud(data: bytes) -> Reading:
@@ -225,9 +211,7 @@ def flat(topic: str, msg: Any) -> Reading:
         return Reading(stamp, vx=msg.twist.twist.linear.x, vy=msg.twist.twist.linear.y, position=(p.x, p.y, p.z),
                        orientation=(q.x, q.y, q.z, q.w))
     if topic == "points":
-        return Reading(stamp, cloud=Cloud(tuple((f.name, int(f.offset), int(f.datatype), int(f.count)) for f in msg.fields),
-                                          int(msg.height), int(msg.width), int(msg.point_step), int(msg.row_step),
-                                          bool(msg.is_bigendian), bytes(msg.data)))
+        return Reading(stamp, cloud=cloud_of(msg))
     if topic == "joint_states":
         return Reading(stamp, name=list(msg.name), velocity=list(msg.velocity), effort=list(msg.effort))
     if topic == "drawbar":

@@ -11,7 +11,7 @@ from typing import Any
 from ..bag.replay import Estimate, ReplayResult, VehicleResult
 from ..graph.frames import Frame
 from ..graph.profile import iso_letter
-from ..model.validity import LEVELS
+from ..model.validity import verdict_name
 
 NAN = float("nan")
 
@@ -57,7 +57,7 @@ def _row(e: Estimate, bag: str, vehicle: str, wheel: str, measured: Frame | None
         "dbp_mean": s["dbp_mean"], "dbp_std": s["dbp_std"], "eta": s["eta"], "eta_n": s["eta_n"],
         "measured_dbp_mean": m.get("dbp_mean", NAN), "measured_dbp_std": m.get("dbp_std", NAN),
         "measured_eta": m.get("eta", NAN), "measured_eta_n": m.get("eta_n", NAN),
-        "validity": LEVELS[int(h.validity)] if not math.isnan(h.validity) else "",
+        "validity": verdict_name(h.validity),
         "validity_reasons": e.validity.reasons if e.validity is not None else "",
         "lift_off_probability": h.lift_off_probability, "dbp_std_nonlinear": h.dbp_std_nonlinear,
         "advised_slip": float(advice.get("optimum_slip", NAN)), "advised_pressure": float(advice.get("best_pressure", NAN)),
@@ -72,7 +72,7 @@ def vehicle_rows(result: VehicleResult, bag: str, vehicle: str) -> list[dict[str
         rows.append({"bag": bag, "vehicle": vehicle, "vehicle_name": result.spec.name, "sequence": int(h.sequence),
                      "stamp": _ns(state), "log_time": time_ns, "eta_n": s["eta_n"], "eta": s["eta"],
                      "power_out": s["power_out"], "power_in": s["power_in"], "driven_wheels": int(s["driven_wheels"]),
-                     "speed": h.speed, "validity": LEVELS[int(h.validity)] if not math.isnan(h.validity) else ""})
+                     "speed": h.speed, "validity": verdict_name(h.validity)})
     return rows
 
 

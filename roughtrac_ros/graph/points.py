@@ -6,7 +6,7 @@ as ordered clouds mark them) are dropped and counted."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any
 
 import numpy as np
 
@@ -16,23 +16,26 @@ FLOAT32, FLOAT64 = 7, 8  # sensor_msgs/PointField datatypes
 MAX_POINTS = 4_000_000  # a cloud of more is refused before it is decoded
 
 
-class CloudLike(Protocol):
-    """The layout and bytes of a PointCloud2 (bag.cdr.Cloud, or one made of an rclpy message)."""
+@dataclass(frozen=True)
+class Cloud:
+    """What a sensor_msgs/PointCloud2 says of its points: fields (name, offset, datatype, count),
+    rows × columns, bytes per point and per row, byte order, and the points' bytes."""
 
-    @property
-    def fields(self) -> tuple[tuple[str, int, int, int], ...]: ...
-    @property
-    def height(self) -> int: ...
-    @property
-    def width(self) -> int: ...
-    @property
-    def point_step(self) -> int: ...
-    @property
-    def row_step(self) -> int: ...
-    @property
-    def is_bigendian(self) -> bool: ...
-    @property
-    def data(self) -> bytes | memoryview: ...
+    fields: tuple[tuple[str, int, int, int], ...]
+    height: int
+    width: int
+    point_step: int
+    row_step: int
+    is_bigendian: bool
+    data: bytes | memoryview
+
+
+def cloud_of(msg: Any) -> Cloud:
+    """The Cloud of a full PointCloud2 message (rclpy's or rosbags'), its data viewed, not copied."""
+    raw = msg.data
+    data = raw if isinstance(raw, (bytes, memoryview)) else memoryview(raw).cast("B")
+    return Cloud(tuple((f.name, int(f.offset), int(f.datatype), int(f.count)) for f in msg.fields), int(msg.height),
+                 int(msg.width), int(msg.point_step), int(msg.row_step), bool(msg.is_bigendian), data)
 
 
 @dataclass(frozen=True)
@@ -43,7 +46,7 @@ class Points:
     without_return: int
 
 
-def decode_xyz(cloud: CloudLike) -> Points:
+def decode_xyz(cloud: Cloud) -> Points:
     """The cloud's finite (x, y, z) [m], or FrameError naming what is wrong with its layout."""
     named = {f[0]: f for f in cloud.fields}
     missing = [axis for axis in "xyz" if axis not in named]

@@ -26,7 +26,7 @@ from ..model.response import FrequencyBand
 from .chain import WheelChain
 from .factory import band_from
 from .frames import Frame
-from .points import CloudLike, decode_xyz
+from .points import Cloud, decode_xyz
 from .profile import iso_letter, measured_road_info, odom_speed, profile_frame
 from .timing import Warn, frame_time
 
@@ -140,7 +140,7 @@ class PreviewStage:
         moved = (pose.position[0] + ahead * math.cos(heading), pose.position[1] + ahead * math.sin(heading), pose.position[2])
         return Pose(moved, pose.orientation, pose.odometer + ahead), speed
 
-    def on_points(self, stamp: float, cloud: CloudLike) -> list[Frame]:
+    def on_points(self, stamp: float, cloud: Cloud) -> list[Frame]:
         """One cloud stamped ``stamp`` [s]; the preview frames it completes (one when due)."""
         points = decode_xyz(cloud)
         self.clouds += 1
@@ -235,7 +235,7 @@ class PreviewChain:
         self.wheel.response.apply(tyre)
         self.wheel.efficiency.apply(tyre)
 
-    def on_points(self, stamp: float, cloud: CloudLike, now: float) -> list[tuple[str, Frame]]:
+    def on_points(self, stamp: float, cloud: Cloud, now: float) -> list[tuple[str, Frame]]:
         """A cloud: the preview's frames, ``roughness/preview_psd`` first."""
         out: list[tuple[str, Frame]] = []
         for frame in self.stage.on_points(stamp, cloud):

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..model.iso8608 import CLASSES, N0, WAVINESS, class_limits
-from ..model.validity import LEVELS
+from ..model.validity import LEVELS, verdict_name
 from . import frames
 from .frames import Frame
 from .profile import iso_letter
@@ -101,7 +101,7 @@ def _clean(value: float) -> float | None:
 def message(layout: str, frame: Frame, checks: dict[str, str] | None = None) -> dict[str, Any]:
     """The JSON message of ``frame`` (of ``layout``) on its channel."""
     h = frame.header
-    verdict = "" if math.isnan(h.validity) else LEVELS[int(h.validity)]
+    verdict = verdict_name(h.validity)
     out: dict[str, Any] = {"stamp": {"sec": int(h.stamp_sec), "nsec": int(h.stamp_nanosec)}, "sequence": _clean(h.sequence),
                            "verdict": verdict, "road_class": iso_letter(h.iso_class), "gd_n0": _clean(h.gd_n0),
                            "distance": _clean(h.distance)}
@@ -184,13 +184,13 @@ class CabView:
             return
         if topic == "vehicle/state":
             v = frame.header.validity
-            self.vehicle = (float(frame.field("eta_n")), "" if math.isnan(v) else LEVELS[int(v)], frame_time(frame), now)
+            self.vehicle = (float(frame.field("eta_n")), verdict_name(v), frame_time(frame), now)
             self._remember(frame_time(frame), float(frame.field("eta_n")))
             self.states += 1
             return
         if base == "state":
             v = frame.header.validity
-            self.wheels[wheel] = Wheel(float(frame.field("eta_n")), "" if math.isnan(v) else LEVELS[int(v)], frame_time(frame), now)
+            self.wheels[wheel] = Wheel(float(frame.field("eta_n")), verdict_name(v), frame_time(frame), now)
             self.road_class = iso_letter(frame.field("iso_class"))
             self.pressure = float(frame.field("inflation_pressure"))
             if self.vehicle is None:

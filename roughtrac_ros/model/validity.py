@@ -42,6 +42,13 @@ from .tyre import Tyre
 
 OK, CAUTION, INVALID = "ok", "caution", "invalid"
 LEVELS = (OK, CAUTION, INVALID)
+
+
+def verdict_name(code: float, missing: str = "") -> str:
+    """The verdict of a frame header's validity code (ok, caution, invalid), ``missing`` for NaN (not judged)."""
+    return missing if math.isnan(code) else LEVELS[int(code)]
+
+
 LIFT_OFF = (1e-3, 0.02)
 NONLINEAR = (0.01, 0.05)
 SLIP = 0.70

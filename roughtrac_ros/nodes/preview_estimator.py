@@ -23,6 +23,7 @@ from sensor_msgs.msg import FluidPressure, JointState, PointCloud2
 from std_msgs.msg import Float64, Float64MultiArray
 
 from ..graph import frames
+from ..graph.points import cloud_of
 from ..graph.preview import PREFIX, PreviewChain, PreviewConfig
 from .codec import encode
 from .common import OK, SENSOR_QOS, WARN, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode, spin_main, stamp_of
@@ -30,18 +31,6 @@ from .params import BAND, COMMON, ENVELOPE, OPERATING, PREVIEW, PROFILE, TYRE
 
 CHAIN_TOPICS = ("roughness/preview_psd", PREFIX + "roughness/enveloped_psd", PREFIX + "roughness/response_psd",
                 PREFIX + "traction/state", PREFIX + "traction/advice")
-
-
-class _Cloud:
-    """An rclpy PointCloud2 as graph.points reads it."""
-
-    def __init__(self, msg: PointCloud2) -> None:
-        self.fields = tuple((f.name, int(f.offset), int(f.datatype), int(f.count)) for f in msg.fields)
-        self.height, self.width = int(msg.height), int(msg.width)
-        self.point_step, self.row_step = int(msg.point_step), int(msg.row_step)
-        self.is_bigendian = bool(msg.is_bigendian)
-        raw = msg.data  # rclpy gives an array('B'); a memoryview of it is the bytes, uncopied
-        self.data: bytes | memoryview = raw if isinstance(raw, bytes) else memoryview(raw).cast("B")
 
 
 class PreviewEstimatorLogic(NodeLogic[PreviewChain, PreviewConfig]):
@@ -69,7 +58,7 @@ class PreviewEstimatorLogic(NodeLogic[PreviewChain, PreviewConfig]):
 
     def _on_points(self, msg: PointCloud2) -> None:
         self.clouds_in.tick()
-        for name, frame in self.stage.on_points(stamp_of(msg), _Cloud(msg), self.now()):
+        for name, frame in self.stage.on_points(stamp_of(msg), cloud_of(msg), self.now()):
             if name in self.pubs:
                 self.pubs[name].publish(encode(frame))
             if name == PREFIX + "traction/state":

@@ -108,7 +108,7 @@ class ViewLogic(NodeLogic[ViewStage, dict[str, Any]]):
                 self.psd_skipped += 1
                 return  # the cab page shows no PSD; Foxglove gets view_psd_rate of them
             self.psd_sent[topic] = now
-        frame = frames.decode(msg, frames.layout(view.PSD_ALIAS.get(layout, layout)).name)
+        frame = frames.decode(msg, view.PSD_ALIAS.get(layout, layout))
         relative = topic[len(self.get_namespace().rstrip("/")) + 1:]
         owner = relative.rsplit("/", 2)[0] if relative.count("/") >= 2 else ""
         stamp = int(frame.header.stamp_sec) * 1_000_000_000 + int(frame.header.stamp_nanosec)
