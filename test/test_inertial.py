@@ -178,6 +178,17 @@ def test_an_imu_that_stops_restarts_the_profile_on_a_fixed_mount_and_warns():
     assert stage.stream.resets == 1 and any("fixed mount" in line for line in lines)
 
 
+def test_an_imu_on_another_clock_is_never_used_and_the_note_says_so():
+    stage = _stage()
+    for k in range(400):  # IMU stamps 100 s away from the ranger's
+        stage.on_imu(100.0 + k / 200.0, (0.0, 0.0, 9.80665), None, k / 200.0)
+    for k in range(500):
+        stage.on_odom(5.0, k / 250.0, k / 250.0)
+        stage.on_range(k / 250.0, 0.5, 0.05, 2.0, k / 250.0)
+    m = stage.mount_values()
+    assert m["mount"] == "fixed" and m["readings_inertial"] == 0 and "no imu sample came within" in m["mount_note"]
+
+
 def test_use_imu_false_ignores_the_imu():
     stage = _stage(use_imu=False)
     _drive_stage(stage, 4.0)

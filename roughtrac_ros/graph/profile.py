@@ -355,9 +355,15 @@ class ProfileStage:
         out: dict[str, Any] = {"mount": self.mount, "readings_inertial": n["inertial"], "readings_fixed": n["fixed"],
                                "readings_settling": n["settling"], "imu_samples": self.imu.samples}
         if self.mount != "inertial":
-            out["mount_note"] = FIXED_MOUNT if not self.imu.samples else (
-                "fixed mount: use_imu is false, so the imu is not used" if not self.config.values["use_imu"]
-                else "mixed mount: the imu was stale for some readings, whose profile assumed a fixed mount")
+            if not self.imu.samples:
+                out["mount_note"] = FIXED_MOUNT
+            elif not self.config.values["use_imu"]:
+                out["mount_note"] = "fixed mount: use_imu is false, so the imu is not used"
+            elif self.mount == "mixed":
+                out["mount_note"] = "mixed mount: the imu was stale for some readings, whose profile assumed a fixed mount"
+            else:
+                out["mount_note"] = ("fixed mount: no imu sample came within stale_timeout of a ranger reading "
+                                     "(are their stamps on one clock?)")
         if self.imu.samples:
             out |= {"imu_rate_hz": self.imu.rate, "imu_saturated": self.imu.saturated, "imu_restarts": self.inertial.restarts,
                     "imu_cutoff_wavelength_m": self.config.mount.cutoff_wavelength}
