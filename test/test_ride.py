@@ -1,6 +1,11 @@
 """The quarter car and the crew's ride (issue 18): closed forms against a time-domain simulation
 of the same system, the limit that is the thesis's rig, and ISO 2631-1's weighting against the
-standard's own table."""
+standard's own table.
+
+model/quarter_car_sim.py integrates the same (M, C, K) as the closed forms, so it cannot see a
+wrong matrix (issue 26, item 19): the gains and the modes are also checked against references
+written here from Newton's law for each mass, a frequency response eliminated by hand, the
+characteristic polynomial expanded by hand, and a scalar time-domain integration."""
 
 from __future__ import annotations
 
@@ -75,6 +80,124 @@ def test_a_stiff_suspension_over_a_massless_wheel_is_the_thesis_rig():
     np.testing.assert_allclose(np.abs(g.tyre_deflection) ** 2,
                                vertical_gain_sq(f, state.natural_frequency, state.damping_ratio), rtol=5e-4)
     assert rig.modes(float(state.stiffness))[0] == pytest.approx(float(state.natural_frequency), rel=1e-4)
+
+
+# ------------------------------------------------------------------ references from Newton's law, by hand
+def _hand_gains(car: QuarterCar, kt: float, ct: float, f: np.ndarray) -> dict[str, np.ndarray]:
+    """The gains per metre of road, each mass's equation eliminated in turn, from the top down:
+    seat  m_c s² z_c = (k_c + c_c s)(z_s − z_c)                        → z_c = H_c z_s
+    body  m_s s² z_s = (k_s + c_s s)(z_u − z_s) − (k_c + c_c s)(z_s − z_c) → z_s = H_s z_u
+    wheel m_u s² z_u = −(k_s + c_s s)(z_u − z_s) + (k_T + c_T s)(y − z_u)  → z_u = H_u y"""
+    s = 2j * np.pi * f
+    suspension = car.suspension_stiffness + car.suspension_damping * s
+    tyre = kt + ct * s
+    on_body = np.zeros_like(s)  # the seat's force on the body per metre of body travel
+    seat_over_body = None
+    if car.seat is not None:
+        cushion = car.seat.stiffness + car.seat.damping * s
+        seat_over_body = cushion / (car.seat.mass * s**2 + cushion)
+        on_body = cushion * (1.0 - seat_over_body)
+    body_over_wheel = suspension / (car.sprung_mass * s**2 + suspension + on_body)
+    wheel = tyre / (car.unsprung_mass * s**2 + suspension * (1.0 - body_over_wheel) + tyre)
+    body = body_over_wheel * wheel
+    crew = body if seat_over_body is None else seat_over_body * body
+    return {"body": body, "wheel": wheel, "body_acceleration": s**2 * body, "crew_acceleration": s**2 * crew,
+            "tyre_deflection": 1.0 - wheel, "dynamic_load": tyre * (1.0 - wheel)}
+
+
+def _hand_modes(car: QuarterCar, kt: float) -> np.ndarray:
+    """Undamped natural frequencies [Hz]: the roots λ = ω² of det(K − λM), expanded by hand. Without
+    a seat, m_s m_u λ² − (m_s (k_s + k_T) + m_u k_s) λ + k_s k_T = 0; with one, for
+    K − λM = [[a, −k_s, −k_c], [−k_s, d, 0], [−k_c, 0, e]], a·d·e − k_s²·e − k_c²·d = 0."""
+    from numpy.polynomial import Polynomial as P
+
+    ms, mu, ks = car.sprung_mass, car.unsprung_mass, car.suspension_stiffness
+    if car.seat is None:
+        b = ms * (ks + kt) + mu * ks
+        root = math.sqrt(b * b - 4.0 * ms * mu * ks * kt)
+        lam = np.array([(b - root), (b + root)]) / (2.0 * ms * mu)
+    else:
+        mc, kc = car.seat.mass, car.seat.stiffness
+        a, d, e = P([ks + kc, -ms]), P([ks + kt, -mu]), P([kc, -mc])
+        lam = (a * d * e - ks**2 * e - kc**2 * d).roots().real
+    return np.sort(np.sqrt(lam)) / (2.0 * np.pi)
+
+
+def _newton_sine(car: QuarterCar, kt: float, ct: float, freq: float) -> dict[str, complex]:
+    """Each mass's equation of motion, as scalars, integrated in time (solve_ivp) over a road
+    y = sin(ωt): the complex amplitudes of the outputs once the start has died away."""
+    from scipy.integrate import solve_ivp
+
+    w = 2.0 * np.pi * freq
+    ms, mu, ks, cs = car.sprung_mass, car.unsprung_mass, car.suspension_stiffness, car.suspension_damping
+    seat = car.seat
+
+    def accelerations(t: float, zs: float, zu: float, zc: float, vs: float, vu: float, vc: float) -> tuple[float, ...]:
+        y, dy = math.sin(w * t), w * math.cos(w * t)
+        suspension = ks * (zu - zs) + cs * (vu - vs)  # on the body, upwards
+        cushion = seat.stiffness * (zs - zc) + seat.damping * (vs - vc) if seat is not None else 0.0  # on the seat
+        tyre = kt * (y - zu) + ct * (dy - vu)  # on the wheel
+        a_c = cushion / seat.mass if seat is not None else 0.0
+        return (suspension - cushion) / ms, (tyre - suspension) / mu, a_c, tyre
+
+    def rhs(t: float, x: np.ndarray) -> list[float]:
+        a_s, a_u, a_c, _ = accelerations(t, *x)
+        return [x[3], x[4], x[5], a_s, a_u, a_c]
+
+    settle = 25.0  # s: the slowest mode (body bounce, ζ ≈ 0.27) decays by e⁻⁴⁰ in it
+    periods = 4  # the start has died away: a few periods fit the amplitude exactly
+    t = settle + np.linspace(0.0, periods / freq, 64 * periods, endpoint=False)
+    run = solve_ivp(rhs, (0.0, float(t[-1])), np.zeros(6), method="DOP853", t_eval=t, rtol=1e-10, atol=1e-13)
+    assert run.success, run.message
+    zs, zu, zc, vs, vu, vc = run.y
+    out = np.array([accelerations(ti, *xi) for ti, xi in zip(t, run.y.T)])
+    series = {"body": zs, "wheel": zu, "body_acceleration": out[:, 0],
+              "crew_acceleration": out[:, 2] if seat is not None else out[:, 0],
+              "tyre_deflection": np.sin(w * t) - zu, "dynamic_load": out[:, 3]}
+    basis = np.column_stack([np.sin(w * t), np.cos(w * t)])  # x = Re(H e^{iωt})·: sin → Re H, cos → Im H
+    return {k: complex(*np.linalg.lstsq(basis, v, rcond=None)[0]) for k, v in series.items()}
+
+
+FREQS = np.geomspace(0.3, 80.0, 400)
+
+
+@pytest.mark.parametrize("car", [CAR, SEATED], ids=["two masses", "with a seat"])
+def test_the_closed_form_gains_are_newtons_law_eliminated_by_hand(car):
+    kt, ct = float(TYRE.stiffness), float(TYRE.damping)
+    g, want = gains(car, kt, ct, FREQS), _hand_gains(car, kt, ct, FREQS)
+    for key, hand in want.items():
+        np.testing.assert_allclose(getattr(g, key), hand, rtol=1e-9, err_msg=key)
+    # and the PSDs and RMS the product reports, on a class D road at 6 m/s
+    road = PowerLawRoad.from_class("D")
+    s_y = road.spatial_psd(FREQS / 6.0) / 6.0
+    for key in ("body_acceleration", "crew_acceleration", "dynamic_load", "tyre_deflection"):
+        got = spectrum(getattr(g, key), s_y)
+        np.testing.assert_allclose(got, np.abs(want[key]) ** 2 * s_y, rtol=1e-9, err_msg=key)
+        assert rms(got, FREQS) == pytest.approx(math.sqrt(np.trapezoid(np.abs(want[key]) ** 2 * s_y, FREQS)), rel=1e-9)
+    band = FREQS >= 0.5  # a_w's band starts there (ISO 2631-1 §6.4.1)
+    hand_a_w = math.sqrt(np.trapezoid(((wk(FREQS) * np.abs(want["crew_acceleration"])) ** 2 * s_y)[band], FREQS[band]))
+    assert weighted_rms(spectrum(g.crew_acceleration, s_y), FREQS) == pytest.approx(hand_a_w, rel=1e-9)
+
+
+@pytest.mark.parametrize("freq", [0.7, 1.3, 3.7, 9.0, 30.0])
+def test_the_seated_gains_are_a_scalar_time_domain_integration_of_each_mass(freq):
+    """The hand elimination itself checked by a second method: the same laws integrated in time."""
+    kt, ct = float(TYRE.stiffness), float(TYRE.damping)
+    got = gains(SEATED, kt, ct, np.array([freq]))
+    for key, amplitude in _newton_sine(SEATED, kt, ct, freq).items():
+        assert complex(getattr(got, key)[0]) == pytest.approx(amplitude, rel=1e-6, abs=1e-9 * abs(amplitude)), key
+
+
+@pytest.mark.parametrize("car", [CAR, SEATED], ids=["two masses", "with a seat"])
+def test_the_modes_are_the_characteristic_polynomials_roots_expanded_by_hand(car):
+    kt = float(TYRE.stiffness)
+    np.testing.assert_allclose(car.modes(kt), _hand_modes(car, kt), rtol=1e-9)
+    # and each is an undamped resonance: the hand-eliminated gains without damping blow up there
+    undamped = QuarterCar(car.sprung_mass, car.unsprung_mass, car.suspension_stiffness, 0.0,
+                          None if car.seat is None else Seat(car.seat.mass, car.seat.stiffness, 0.0))
+    for mode in _hand_modes(car, kt):
+        near = _hand_gains(undamped, kt, 0.0, np.array([mode * (1 - 1e-7), mode * 1.05]))["wheel"]
+        assert abs(near[0]) > 1e4 * abs(near[1]), mode
 
 
 def test_body_bounce_and_wheel_hop_where_a_road_vehicle_has_them():
