@@ -163,6 +163,21 @@ def test_a_console_block_runs_as_the_readme_shows(tmp_path, start, commands):
             assert proc.returncode == 0, (command.argv, text[-3000:])
     everything = "\n".join(outputs)
     missing = [line for c, _, _ in background for line in c.expected if not found(line, everything)]
-    if missing and "reading(s) lost" in everything:
-        return  # a machine too slow for the live graph, which said what it lost (issue 16, item 7)
-    assert not missing, (missing, everything[-3000:])
+    # A graph that lost readings still prints its lines (their numbers are placeholders): missing
+    # ones fail, with what it said it lost (issue 26, item 19).
+    lost = [line for line in everything.splitlines() if "reading(s) lost" in line]
+    assert not missing, (missing, lost[-3:], everything[-3000:])
+
+
+@pytest.mark.parametrize("printed", [True, False])
+def test_a_background_block_missing_its_lines_fails_even_when_readings_were_lost(tmp_path, printed):
+    """A background command that says it lost readings and exits: its shown line must still be there."""
+    line = "[vehicle] seq 3 η_n 0.7 [ok]"
+    code = "print('1 reading(s) lost before t = 2.000 s')" + (f"; print({line!r})" if printed else "")
+    block = [Command(["python", "-c", code, "--live"], [line])]
+    assert block[0].background
+    if printed:
+        test_a_console_block_runs_as_the_readme_shows(tmp_path, 0, block)
+    else:
+        with pytest.raises(AssertionError, match="reading"):
+            test_a_console_block_runs_as_the_readme_shows(tmp_path, 0, block)
