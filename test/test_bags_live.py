@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 pytest.importorskip("rosbags")
+pytest.importorskip("rclpy")  # every test here runs nodes on bags, so the module skips as one
 from sensor_msgs.msg import Range
 from std_msgs.msg import Float64MultiArray
 

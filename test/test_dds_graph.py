@@ -11,6 +11,8 @@ import time
 from pathlib import Path
 
 import pytest
+
+pytest.importorskip("rclpy")  # every test here runs nodes, so the module skips as one
 from std_msgs.msg import Float64MultiArray
 
 from roughtrac_ros.graph import frames

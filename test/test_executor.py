@@ -6,6 +6,8 @@ import threading
 import time
 
 import pytest
+
+pytest.importorskip("rclpy")  # every test here runs nodes, so the module skips as one
 from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor

@@ -4,6 +4,8 @@ change_state and get_state services, launch-free, in a private context."""
 from __future__ import annotations
 
 import pytest
+
+pytest.importorskip("rclpy")  # every test here runs nodes, so the module skips as one
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.parameter import Parameter

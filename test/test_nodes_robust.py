@@ -11,6 +11,8 @@ import time
 
 import numpy as np
 import pytest
+
+pytest.importorskip("rclpy")  # every test here runs nodes, so the module skips as one
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
