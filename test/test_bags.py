@@ -9,8 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("rosbags")
-
 from roughtrac_ros.bag import cdr
 from roughtrac_ros.bag.io import INPUT_TYPES, BagReader, BagWriter, build, typestore
 from roughtrac_ros.bag.mcap import McapFile
@@ -21,6 +19,8 @@ from roughtrac_ros.graph import frames
 from roughtrac_ros.graph.chain import WheelChain
 from roughtrac_ros.graph.config import defaults
 from roughtrac_ros.model import OperatingPoint, predict
+
+from needs import needs
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
 # Scatter of 20 m windows (stated in bags/README.md): the mean of a run within 0.012 of
@@ -53,6 +53,7 @@ def _same_bytes(a: Path, b: Path) -> bool:
 REGEN_RTOL = 1e-12
 
 
+@needs("rosbags")
 @pytest.mark.parametrize("name", ["rough1_34kPa_3mps", "flat_34kPa_3mps"])  # one MCAP, one sqlite3
 def test_samples_regenerate_from_their_seeds(tmp_path, name):
     run = next(r for r in RUNS if r.name == name)
@@ -77,6 +78,7 @@ def agree(made: list, kept: list) -> bool:
     return True
 
 
+@needs("rosbags")
 def test_regenerated_values_agree_to_the_last_bits_and_no_further(tmp_path):
     """The comparison a machine with other floating-point results takes: a speed (a double) 1e-14
     off, a last bit, agrees; one 1e-9 off does not, nor does a message at another log time."""
@@ -123,6 +125,7 @@ def test_sample_bags_hold_the_vehicle_topics():
         assert 37.0 < bag.duration_s <= 38.0
 
 
+@needs("rosbags")
 def test_the_bags_readme_table_is_what_the_replays_give(replays):
     """Every row of bags/README.md's table: messages, η_n mean and range, class and verdicts."""
     rows = {}
@@ -144,6 +147,7 @@ def test_the_bags_readme_table_is_what_the_replays_give(replays):
         assert cells[9] == want
 
 
+@needs("rosbags")
 @pytest.mark.parametrize("run", [r for r in RUNS if len(r.segments) == 1], ids=lambda r: r.name)
 def test_replay_matches_predict_within_the_stated_scatter(replays, run):
     seg = run.segments[0]
@@ -158,6 +162,7 @@ def test_replay_matches_predict_within_the_stated_scatter(replays, run):
         assert e.state.values["slip"] == pytest.approx(seg.slip, abs=0.02)
 
 
+@needs("rosbags")
 def test_mid_run_change_shows_within_one_window(replays):
     run = next(r for r in RUNS if r.name == "change_classD")
     first, second = run.segments
@@ -177,6 +182,7 @@ def test_mid_run_change_shows_within_one_window(replays):
     assert settled and all(abs(e.eta_n - new_op) <= WINDOW_TOL for e in settled)
 
 
+@needs("rosbags")
 def test_output_bag_holds_frames_stamped_with_input_time(tmp_path):
     out = tmp_path / "out"
     result = replay_offline(BAGS / "sine_34kPa_3mps", out, defaults())
@@ -196,6 +202,7 @@ def test_output_bag_holds_frames_stamped_with_input_time(tmp_path):
         assert decoded.values["eta_n"] == est.eta_n == eta
 
 
+@needs("rosbags")
 def test_a_crash_leaves_no_half_bag(tmp_path, monkeypatch):
     def boom(self, *a, **k):
         raise RuntimeError("simulated crash")
@@ -206,6 +213,7 @@ def test_a_crash_leaves_no_half_bag(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+@needs("rosbags")
 def test_cli_replay_summary(tmp_path, capsys):
     code = main(["replay", str(BAGS / "rough2_34kPa_3mps"), "-o", str(tmp_path / "r"), "--json"])
     out = json.loads(capsys.readouterr().out)
@@ -215,6 +223,7 @@ def test_cli_replay_summary(tmp_path, capsys):
     assert code == 2 and "exists" in capsys.readouterr().err  # never clobbers without --overwrite
 
 
+@needs("rosbags")
 def test_replay_takes_parameters_like_the_nodes(capsys):
     main(["replay", str(BAGS / "rough2_34kPa_3mps"), "--no-output", "--json", "-p", "envelope:=none"])
     none = json.loads(capsys.readouterr().out)["eta_n_mean"]
@@ -275,6 +284,7 @@ BAD = {
 }
 
 
+@needs("rosbags")
 @pytest.mark.parametrize("case", list(BAD))
 def test_bad_bags_one_line_and_exit_2(tmp_path, capsys, case):
     make, words = BAD[case]
@@ -287,6 +297,7 @@ def test_bad_bags_one_line_and_exit_2(tmp_path, capsys, case):
 
 
 # ------------------------------------------------------------------------------- CDR fast path
+@needs("rosbags")
 def test_fast_readers_agree_with_rosbags_on_the_samples():
     checked = set()
     for name in ("change_classD", "body_classC_10mps", "lidar_classC_5mps"):
@@ -308,6 +319,7 @@ from hypothesis import strategies as st
 names = st.text(alphabet="abcdefgh_/", min_size=0, max_size=13)
 
 
+@needs("rosbags")
 @given(names, names, st.lists(st.tuples(names, st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)), max_size=4),
        st.floats(0.0, 10.0, width=32), st.floats(-50.0, 50.0))
 def test_fast_readers_follow_cdr_alignment(frame_id, child, joints, value, vx):
@@ -336,6 +348,7 @@ def test_big_endian_data_goes_to_rosbags():
     assert cdr.fast_reader("std_msgs/msg/String", b"\x00\x01\x00\x00") is None
 
 
+@needs("rosbags")
 def test_chunks_that_overlap_in_time_still_read_in_time_order(tmp_path):
     """No writer we know makes them, but MCAP allows chunks whose times overlap: messages come out
     in log-time order across chunks, equal times in the order they were written."""
@@ -359,6 +372,7 @@ def test_chunks_that_overlap_in_time_still_read_in_time_order(tmp_path):
     assert at_1400 == [700, 1299, 1300]  # equal times: in the order written
 
 
+@needs("rosbags")
 def test_a_held_profile_frame_replays_to_the_same_numbers(replays):
     """input_margin holds each window before the wheel's chain takes it: later, not different
     (this replay once failed with a KeyError, the held frame arriving without its profile)."""

@@ -16,12 +16,6 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("pyarrow")
-pytest.importorskip("distributed")
-pytest.importorskip("rosbags")
-
-import pyarrow.parquet as pq
-
 from roughtrac_ros.bag.replay import replay_offline, replay_vehicle
 from roughtrac_ros.cli import main
 from roughtrac_ros.fleet import batch, dataset
@@ -29,6 +23,10 @@ from roughtrac_ros.fleet.report import render_fleet
 from roughtrac_ros.graph.config import defaults
 from roughtrac_ros.graph.vehicle import load_vehicle
 from roughtrac_ros.model.errors import RoughtracError
+
+from needs import needs, optional
+
+pq = optional("pyarrow.parquet")  # None without the fleet extra: the tests that need it say so
 
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = ROOT / "bags"
@@ -69,6 +67,7 @@ def _rows(out: Path, bag: Path) -> list[dict]:
     return [r for r in windows if r["bag"] == str(bag.resolve())]
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_batch_windows_equal_roughtrac_replay_of_each_bag(fleet):
     root, out, outcomes = fleet
     status = {Path(o["bag"]).name: o["status"] for o in outcomes}
@@ -99,6 +98,7 @@ def test_batch_windows_equal_roughtrac_replay_of_each_bag(fleet):
         assert [r["eta_n"] for r in mine] == [e.state.field("eta_n") for e in result.estimates]
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_a_batch_row_of_a_bag_with_an_imu_is_inertial():
     """What each batch task runs for a bag: the bouncing-body bag's summary row says inertial, and
     its windows are replay's."""
@@ -113,6 +113,7 @@ def test_a_batch_row_of_a_bag_with_an_imu_is_inertial():
     assert fixed["mount"] == "fixed"
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_batch_writes_a_summary_per_bag_and_a_failures_table(fleet):
     root, out, _ = fleet
     tables = dataset.read_dataset(out)
@@ -131,6 +132,7 @@ def test_batch_writes_a_summary_per_bag_and_a_failures_table(fleet):
     assert pq.read_table(out / "windows").num_rows == tables["windows"].num_rows
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_a_second_batch_skips_the_bags_done_unless_forced_or_changed(fleet, tmp_path):
     root, out, _ = fleet
     before = {p.name: p.stat().st_mtime_ns for p in (out / "windows").glob("*.parquet")}
@@ -154,6 +156,7 @@ def test_a_second_batch_skips_the_bags_done_unless_forced_or_changed(fleet, tmp_
     assert outcome["status"] == "skipped"
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_an_interrupted_bag_leaves_no_part_of_itself(tmp_path, monkeypatch):
     """The summary is written last, each file under a temporary name then renamed: a batch killed
     between the two files of a bag leaves windows that no reader takes, and the bag is redone."""
@@ -177,6 +180,7 @@ def test_an_interrupted_bag_leaves_no_part_of_itself(tmp_path, monkeypatch):
     assert dataset.read_dataset(out)["windows"].num_rows > 5
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_a_write_that_fails_leaves_the_earlier_file_whole(tmp_path, monkeypatch):
     import pyarrow.parquet as real_pq
 
@@ -233,6 +237,7 @@ def test_the_progress_bar_shows_bags_messages_per_second_and_eta():
     assert quiet.getvalue() == ""
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_cli_batch_exit_status_and_json(fleet, tmp_path, capsys):
     root, _, _ = fleet
     out = tmp_path / "ds"
@@ -300,6 +305,7 @@ def cluster(tmp_path_factory):
     c.close()
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_a_batch_on_a_dask_scheduler_and_two_worker_processes(cluster, fleet, tmp_path):
     root, local, _ = fleet
     out = tmp_path / "ds"
@@ -315,6 +321,7 @@ def test_a_batch_on_a_dask_scheduler_and_two_worker_processes(cluster, fleet, tm
         assert got.column(name).to_pylist() == want.column(name).to_pylist(), name
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_a_worker_killed_mid_batch_has_its_bags_retried(cluster, fleet, tmp_path):
     """The first task to start kills its worker process outright (os._exit) once; the scheduler
     gives that bag to a worker again and the batch completes with every bag."""
@@ -331,6 +338,7 @@ def test_a_worker_killed_mid_batch_has_its_bags_retried(cluster, fleet, tmp_path
 
 
 # ------------------------------------------------------------------------- the fleet report
+@needs("pyarrow", "distributed", "rosbags")
 def test_the_fleet_report_of_a_dataset(fleet, tmp_path, capsys):
     root, out, _ = fleet
     page = render_fleet(out, "vehicle", tmp_path / "fleet.html")
@@ -350,6 +358,7 @@ def test_the_fleet_report_of_a_dataset(fleet, tmp_path, capsys):
     assert "batch dataset" in capsys.readouterr().err
 
 
+@needs("pyarrow", "distributed", "rosbags")
 @pytest.mark.parametrize("args, words", [
     (["--scheduler", "foo"], "no Dask scheduler at foo"),
     (["--vehicle", str(ROOT / "config" / "roughtrac.yaml")], "vehicle file"),
@@ -363,6 +372,7 @@ def test_a_bad_batch_command_is_one_line_and_creates_nothing(tmp_path, capsys, a
     assert not out.exists()
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_a_rerun_killed_between_its_renames_leaves_no_lying_summary(tmp_path, monkeypatch):
     """A re-run with other parameters dies after its windows file landed and before its summary
     did: the old summary (old parameters, old window count) must not describe the new windows.
@@ -408,6 +418,7 @@ def test_a_symlinked_bag_folder_is_found_and_a_link_loop_said(tmp_path):
     assert len(said) == 1 and "a symbolic link to a folder already searched" in said[0] and "loop" in said[0]
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_sigterm_stops_a_batch_cleanly_keeping_the_bags_done(tmp_path):
     """SIGTERM ended batch by the signal with leaked-semaphore warnings; it now stops as Ctrl-C
     does: exit 130, one line, the cluster closed, the dataset whole and resumable."""
@@ -434,6 +445,7 @@ def test_sigterm_stops_a_batch_cleanly_keeping_the_bags_done(tmp_path):
     assert sum(o["status"] == "skipped" for o in again) == done and all(o["status"] != "failed" for o in again)
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_a_bag_whose_files_changed_is_replayed_and_an_unchanged_one_skipped(tmp_path):
     """The skip is on every file's size and modification time (dataset.fingerprint)."""
     bag = Path(shutil.copytree(BAGS / "rough1_34kPa_3mps", tmp_path / "archive" / "run"))
@@ -452,6 +464,7 @@ def test_a_bag_whose_files_changed_is_replayed_and_an_unchanged_one_skipped(tmp_
 
 
 # ------------------------------------------------------------------- datasets as analysts read them
+@needs("pyarrow", "distributed", "rosbags")
 def test_missing_values_are_nulls_and_duckdb_averages_them(fleet):
     """NaN for "none" made DuckDB's avg(measured_eta_n) NaN; a missing value is a null now."""
     duckdb = pytest.importorskip("duckdb")
@@ -472,6 +485,7 @@ def test_missing_values_are_nulls_and_duckdb_averages_them(fleet):
     assert nulls == tables["windows"].num_rows - len(measured)
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_every_table_reads_by_glob_with_its_columns_even_when_empty(tmp_path):
     duckdb = pytest.importorskip("duckdb")
     root = dataset.prepare(tmp_path / "ds")
@@ -484,6 +498,7 @@ def test_every_table_reads_by_glob_with_its_columns_even_when_empty(tmp_path):
                for t in dataset.TABLES)
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_stamps_are_timestamps_and_every_column_has_its_unit(fleet):
     import json as json_
 
@@ -504,6 +519,7 @@ def test_stamps_are_timestamps_and_every_column_has_its_unit(fleet):
         assert row["log_time"] == e.time_ns
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_the_parameters_are_columns_beside_their_digest(fleet, tmp_path):
     root, _, _ = fleet
     out = tmp_path / "ds"
@@ -516,6 +532,7 @@ def test_the_parameters_are_columns_beside_their_digest(fleet, tmp_path):
         assert row[dataset.PARAM + name] == want, name
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_a_vehicle_bag_has_its_vehicle_rows(fleet):
     root, out, _ = fleet
     truck = root / "truck" / "four_wheel_classC"
@@ -539,6 +556,7 @@ def _files(out: Path) -> dict[str, list[str]]:
     return {t: sorted(p.name for p in (out / t).glob("*.parquet") if p.name != dataset.SCHEMA_FILE) for t in dataset.TABLES}
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_a_batch_leaves_one_part_per_table_not_a_file_per_bag(fleet):
     _, out, _ = fleet
     files = _files(out)
@@ -549,6 +567,7 @@ def test_a_batch_leaves_one_part_per_table_not_a_file_per_bag(fleet):
         assert pq.read_table(out / t).num_rows == tables[t].num_rows, t
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_compaction_killed_anywhere_loses_no_bag_and_counts_none_twice(tmp_path, monkeypatch):
     bags = _copies(tmp_path, 3)
     out = dataset.prepare(tmp_path / "ds")
@@ -579,6 +598,7 @@ def test_compaction_killed_anywhere_loses_no_bag_and_counts_none_twice(tmp_path,
         assert dataset.Index.load(out).done(dataset.bag_id(bag), dataset.fingerprint(bag), dataset.params_digest(defaults(), None))
 
 
+@needs("pyarrow", "distributed", "rosbags")
 def test_a_compacted_bag_replayed_again_or_failing_is_not_counted_twice(tmp_path):
     bags = _copies(tmp_path, 3)
     out = tmp_path / "ds"

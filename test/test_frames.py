@@ -13,7 +13,6 @@ from hypothesis import strategies as st
 from roughtrac_ros.graph import frames
 from roughtrac_ros.graph.errors import FrameError
 from roughtrac_ros.graph.frames import decode, new_header, state_frame, table_frame, to_arrays
-from roughtrac_ros.nodes.codec import encode
 
 TABLES = ["profile_psd", "enveloped_psd", "response_psd"]
 
@@ -100,6 +99,8 @@ def test_a_msg_defs_header_that_differs_from_the_typed_one_is_refused(tmp_path, 
 
 def test_real_float64multiarray_round_trip():
     pytest.importorskip("std_msgs")
+    from roughtrac_ros.nodes.codec import encode
+
     frame = table_frame("profile_psd", new_header(speed=5.0, sequence=7), np.array([0.1, 0.2, 0.4]), psd_y1=np.array([1.0, 0.5, 0.0]))
     msg = encode(frame)
     assert msg.layout.data_offset == len(frames.definitions().header)

@@ -215,12 +215,12 @@ def test_the_lever_arm_and_cutoff_are_validated():
 
 
 # ------------------------------------------------------------------------------- the sample bags
-pytest.importorskip("rosbags")
-
 from roughtrac_ros.bag.body_samples import BODY_RUNS, LEVER, simulate_body
 from roughtrac_ros.bag.replay import replay_offline
 from roughtrac_ros.graph.profile import measured_road_info
 from roughtrac_ros.model.iri import iri_segments
+
+from needs import needs  # the tests that read or write bags need rosbags
 
 BAGS = Path(__file__).resolve().parent.parent / "bags"
 
@@ -251,6 +251,7 @@ def _gd(result) -> float:
     return float(np.median([e.profile.header.gd_n0 for e in result.estimates]))
 
 
+@needs("rosbags")
 def test_with_the_imu_the_bouncing_body_reads_the_road(body_run):
     """Class, Gd(n0) and IRI of the road itself: Gd within 5 % of the same road's windows, IRI
     within 5 % of its first 100 m (the 20 m high-pass takes a little of the IRI's long waves)."""
@@ -263,6 +264,7 @@ def test_with_the_imu_the_bouncing_body_reads_the_road(body_run):
     assert r.iri[0].field("iri") == pytest.approx(iri, rel=0.05)
 
 
+@needs("rosbags")
 def test_without_the_imu_the_body_reads_as_road_and_the_summary_says_why(body_run):
     run, _, r = body_run
     s = r.summary()
@@ -272,6 +274,7 @@ def test_without_the_imu_the_body_reads_as_road_and_the_summary_says_why(body_ru
     assert r.iri[0].field("iri") > 1.2 * iri  # (measured: 1.29 to 1.89 ×)
 
 
+@needs("rosbags")
 def test_the_cli_line_states_the_mount(capsys):
     from roughtrac_ros.cli import main
 

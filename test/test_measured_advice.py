@@ -155,7 +155,7 @@ def test_cli_advise_rejects_a_bad_range(capsys):
 
 
 # ------------------------------------------------------------------------ on the sample bags
-bags = pytest.importorskip("roughtrac_ros.bag.replay")
+import roughtrac_ros.bag.replay as bags  # rosbags is needed only where a test says so
 
 
 @pytest.fixture(scope="module")

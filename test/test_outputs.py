@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("rosbags")
-
 from roughtrac_ros.bag.io import BagReader, BagWriter
 from roughtrac_ros.cli import main
 from roughtrac_ros.outputs import OutputError, OutputKind, Staged, rename_no_replace, sidecar_of
+
+from needs import needs
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "rough1_310kPa_3mps"
 
@@ -24,6 +24,7 @@ def replay(capsys, *argv: str) -> tuple[int, str]:
     return code, capsys.readouterr().err
 
 
+@needs("rosbags")
 def test_overwrite_refuses_a_folder_that_is_not_a_bag(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     docs = tmp_path / "docs"
@@ -41,6 +42,7 @@ def test_overwrite_refuses_a_folder_that_is_not_a_bag(tmp_path, capsys, monkeypa
     assert replay(capsys, "-o", "out", "--overwrite")[0] == 0
 
 
+@needs("rosbags")
 def test_a_stale_partial_beside_the_output_is_left_alone(tmp_path, capsys):
     stale = tmp_path / ".out.partial"
     stale.mkdir()
@@ -51,6 +53,7 @@ def test_a_stale_partial_beside_the_output_is_left_alone(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == [".out.partial", "out"]  # our own staging is gone
 
 
+@needs("rosbags")
 @pytest.mark.parametrize("target", [".", "..", "/", ""])
 def test_dot_names_are_refused_without_leftovers(tmp_path, capsys, monkeypatch, target):
     monkeypatch.chdir(tmp_path)
@@ -59,6 +62,7 @@ def test_dot_names_are_refused_without_leftovers(tmp_path, capsys, monkeypatch, 
     assert list(tmp_path.iterdir()) == []
 
 
+@needs("rosbags")
 def test_a_symlinked_output_is_refused(tmp_path, capsys):
     (tmp_path / "link.mcap").symlink_to(tmp_path / "elsewhere.mcap")
     code, err = replay(capsys, "-o", str(tmp_path / "link.mcap"))
@@ -66,6 +70,7 @@ def test_a_symlinked_output_is_refused(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["link.mcap"]
 
 
+@needs("rosbags")
 def test_a_file_that_appears_during_the_run_is_not_replaced(tmp_path):
     target = tmp_path / "out"
     writer = BagWriter(target)
@@ -75,6 +80,7 @@ def test_a_file_that_appears_during_the_run_is_not_replaced(tmp_path):
     assert target.read_text() == "appeared meanwhile" and sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
 
+@needs("rosbags")
 def test_two_writers_to_one_output_never_mix(tmp_path):
     target = tmp_path / "out"
     first, second = BagWriter(target), BagWriter(target)
@@ -88,6 +94,7 @@ def test_two_writers_to_one_output_never_mix(tmp_path):
         assert set(bag.connections) == {"a"}
 
 
+@needs("rosbags")
 def test_a_name_ending_in_mcap_gives_one_file(tmp_path, capsys):
     assert replay(capsys, "-o", str(tmp_path / "run.mcap"))[0] == 0
     assert (tmp_path / "run.mcap").is_file() and sorted(p.name for p in tmp_path.iterdir()) == ["run.mcap"]
@@ -95,6 +102,7 @@ def test_a_name_ending_in_mcap_gives_one_file(tmp_path, capsys):
         assert sum(1 for _ in bag.raw()) >= 10
 
 
+@needs("rosbags")
 def test_report_and_sweep_never_overwrite_unasked_nor_through_a_planted_link(tmp_path, capsys):
     planted = tmp_path / "victim.txt"
     planted.write_text("precious")
@@ -193,6 +201,7 @@ def _user_mcap(path: Path) -> None:
         w.write(con, 1, b"\x00\x01\x00\x00" + b"\x00" * 8)
 
 
+@needs("rosbags")
 def test_replay_never_overwrites_its_input_nor_a_users_bag(tmp_path, capsys, monkeypatch):
     """The hostile tester's case and its kin: a copy of a sample as -o of its own replay, a sample
     bag (roughtrac wrote it, but as a sample, not a replay), a user's rosbag2 folder of both
@@ -221,6 +230,7 @@ def test_replay_never_overwrites_its_input_nor_a_users_bag(tmp_path, capsys, mon
     assert main(["replay", "in1", "-o", "mine.mcap", "--overwrite"]) == 0  # our own replay output: replaced
 
 
+@needs("rosbags")
 def test_every_file_command_refuses_a_users_file_of_its_format(tmp_path, capsys):
     import numpy as np
 
@@ -272,6 +282,7 @@ def test_a_users_sros2_keystore_is_not_ours(tmp_path, capsys):
     assert key.stat().st_mode & 0o077 == 0  # private keys stay the owner's
 
 
+@needs("rosbags")
 def test_outputs_follow_the_umask(tmp_path, capsys):
     old = os.umask(0o022)
     try:

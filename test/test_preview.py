@@ -136,10 +136,10 @@ def test_the_preview_parameters_are_checked_as_a_set():
 
 
 # ------------------------------------------------------------------------------- the synthetic lidar
-pytest.importorskip("rosbags")
-
 from roughtrac_ros.bag.lidar_samples import LIDAR_RUN, Lidar, LidarRun, make_scene, scan, write_lidar_run
 from roughtrac_ros.bag.replay import replay_offline
+
+from needs import needs  # the tests that read or write bags need rosbags
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
 MOUNTED = {"points_x": Lidar().mount[0], "points_y": Lidar().mount[1], "points_z": Lidar().mount[2]}
@@ -166,6 +166,7 @@ def drive(tmp_path_factory):
     return replay_offline(bag, None, defaults() | MOUNTED, progress=False)
 
 
+@needs("rosbags")
 def test_the_preview_equals_the_drive_over_within_its_tolerances(drive):
     """Each preview against the ranger's window of the same stretch when the wheel got there:
     |Δη_n| ≤ 0.025 each and ≤ 0.008 on average, the same class in 4 of 5, Gd(n0) within ×1.6 at
@@ -183,6 +184,7 @@ def test_the_preview_equals_the_drive_over_within_its_tolerances(drive):
         assert np.mean([getattr(c, side) for c in patch]) < np.mean([getattr(c, side) for c in plain]) - 0.003
 
 
+@needs("rosbags")
 def test_the_sample_bag_carries_a_lidar_at_its_real_size_and_rate():
     from roughtrac_ros.bag.io import BagReader
 
@@ -257,6 +259,7 @@ def test_the_node_previews_what_the_offline_replay_previews():
         graph.close()
 
 
+@needs("rosbags")
 def test_the_report_and_the_replay_line_show_the_preview_against_the_drive_over(tmp_path, capsys):
     from roughtrac_ros.cli import main
 

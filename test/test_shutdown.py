@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("rclpy")
+from needs import needs
 
 WATCHED = """
 import ctypes, sys, time
@@ -62,6 +62,7 @@ def _catches(pid: int, sig: int) -> bool:
     return bool(caught >> (sig - 1) & 1)
 
 
+@needs("rclpy")
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 @pytest.mark.parametrize("delay", [0.0, 0.3])
 def test_a_signal_during_start_up_is_a_clean_stop(sig, delay):

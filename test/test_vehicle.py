@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 import yaml
 
+from roughtrac_ros.bag.io import BagReader
+from roughtrac_ros.bag.replay import Chain, replay_vehicle
 from roughtrac_ros.cli import main
 from roughtrac_ros.graph import frames
 from roughtrac_ros.graph.config import defaults
@@ -21,9 +23,7 @@ from roughtrac_ros.graph.vehicle import VehicleStage, load_vehicle, node_plan
 from roughtrac_ros.model.errors import RoughtracError
 from roughtrac_ros.model.vehicle import WheelTraction, vehicle_traction
 
-pytest.importorskip("rosbags")
-from roughtrac_ros.bag.io import BagReader
-from roughtrac_ros.bag.replay import Chain, replay_vehicle
+from needs import needs
 
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLE = ROOT / "config" / "vehicle.yaml"
@@ -41,6 +41,7 @@ def _doc():
     return yaml.safe_load(VEHICLE.read_text())
 
 
+@needs("rosbags")
 @pytest.mark.parametrize("change, words", [
     (lambda d: d["wheels"][0].pop("joint"), "wheels[0].joint: missing"),
     (lambda d: d["wheels"][1].__setitem__("track", "middle"), "wheels[1].track: 'middle' is not one of the tracks"),
@@ -139,6 +140,7 @@ def test_a_rear_wheel_meets_the_road_offset_over_v_later():
     assert out.stamp == (100, 0)
 
 
+@needs("rosbags")
 def test_the_vehicle_stage_ticks_on_every_wheels_latest_state_and_skips_a_silent_one(offline):
     stage = VehicleStage(("a", "b"), rate=1.0, max_age=2.0)
     state = offline.wheels["front_left"].estimates[0].state
@@ -162,6 +164,7 @@ def test_the_vehicle_stage_ticks_on_every_wheels_latest_state_and_skips_a_silent
         stage.on_state("c", state)
 
 
+@needs("rosbags")
 def test_a_vehicle_tick_waits_for_every_wheels_late_state(offline):
     """A tick is computed once each wheel has moved past it, so a state that DDS delivers after
     the tick (another process, a loaded machine) is still the one combined, as offline."""
@@ -194,6 +197,7 @@ def test_a_vehicle_tick_waits_for_every_wheels_late_state(offline):
 
 
 # ------------------------------------------------------------------------- the sample bag
+@needs("rosbags")
 def test_the_four_wheel_bag_gives_each_wheel_and_the_vehicle(offline):
     s = offline.summary()
     assert s["windows"] >= 25 and set(s["wheels"]) == {"front_left", "front_right", "rear_left", "rear_right"}
@@ -219,6 +223,7 @@ def test_the_four_wheel_bag_gives_each_wheel_and_the_vehicle(offline):
                 assert lag == pytest.approx(2.6 / e.state.header.speed, abs=1e-6)
 
 
+@needs("rosbags")
 def test_a_wheel_of_the_vehicle_is_the_single_wheel_chain(offline):
     """front_left's chain is the single-wheel graph fed its track's ranger, its joint and gauge."""
     values = defaults() | {"tyre_mass": 300.0, "wheel_joint": "front_left_wheel", "track_offset": 0.6,
@@ -235,6 +240,7 @@ def test_a_wheel_of_the_vehicle_is_the_single_wheel_chain(offline):
     assert [s.values for s in states] == [w.values for w in want] and [s.stamp for s in states] == [w.stamp for w in want]
 
 
+@needs("rosbags")
 def test_cli_replay_and_report_of_a_vehicle(tmp_path, capsys):
     assert main(["replay", str(BAG), "--vehicle", str(VEHICLE), "-o", str(tmp_path / "out"), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
@@ -311,6 +317,7 @@ def _live(bag, processes: bool):
 LOSS = ("reading(s) lost", "arrived after the frame", "no vehicle state for")  # what a graph that falls behind says
 
 
+@needs("rosbags")
 @pytest.mark.parametrize("processes", [False, True], ids=["one process", "a process per node"])
 def test_live_vehicle_replay_gives_the_offline_vehicle_eta_n(short_vehicle_bag, processes):
     pytest.importorskip("rclpy")
@@ -339,6 +346,7 @@ def test_live_vehicle_replay_gives_the_offline_vehicle_eta_n(short_vehicle_bag, 
             assert state.values == want[seq].values, seq
 
 
+@needs("rosbags")
 def test_a_joint_no_joint_states_message_names_is_an_error_not_another_eta_n(tmp_path, capsys):
     """An unknown joint once replayed to another η_n (the slip and torque parameters, silently)."""
     doc = _doc()
@@ -369,6 +377,7 @@ def test_lost_vehicle_states_are_said_on_the_console_line_of_the_monitor():
     assert watch.see(20.0) == ""  # a late state from before the gap is no new gap
 
 
+@needs("rosbags")
 def test_the_vehicle_graph_gives_every_track_the_body_imu_with_its_own_lever_arm(tmp_path, offline):
     from roughtrac_ros.bag.cdr import Reading
     from roughtrac_ros.bag.replay import VehicleChain

@@ -15,6 +15,8 @@ from roughtrac_ros.graph import frames
 from roughtrac_ros.graph.frames import new_header, state_frame, table_frame
 from roughtrac_ros.graph.view import DIAGNOSTICS_SCHEMA, CabView, advice_words, message, schema
 
+from needs import needs, optional
+
 TYPES = {"number": (int, float), "integer": int, "string": str, "array": list, "object": dict, "null": type(None)}
 
 
@@ -103,8 +105,8 @@ def test_the_cab_page_banner_says_stale_inputs_and_where_the_model_does_not_hold
 
 
 # ------------------------------------------------------------------------------- over DDS and WebSocket
-ros_helpers = pytest.importorskip("ros_helpers")
-websockets = pytest.importorskip("websockets")
+ros_helpers = optional("ros_helpers", "rclpy")  # None without them: the test that needs them says so
+websockets = optional("websockets")
 
 
 async def _foxglove_session(port: int, want: set[str], count: int, timeout: float = 20.0) -> tuple[dict, dict, list]:
@@ -138,6 +140,7 @@ async def _foxglove_session(port: int, want: set[str], count: int, timeout: floa
         return info, channels, got
 
 
+@needs("rclpy", "websockets")
 def test_foxglove_clients_see_the_advertised_schemas_and_the_published_states():
     from std_msgs.msg import Float64MultiArray
 
