@@ -149,12 +149,12 @@ def _newton_sine(car: QuarterCar, kt: float, ct: float, freq: float) -> dict[str
     t = settle + np.linspace(0.0, periods / freq, 64 * periods, endpoint=False)
     run = solve_ivp(rhs, (0.0, float(t[-1])), np.zeros(6), method="DOP853", t_eval=t, rtol=1e-10, atol=1e-13)
     assert run.success, run.message
-    zs, zu, zc, vs, vu, vc = run.y
+    zs, zu = run.y[0], run.y[1]
     out = np.array([accelerations(ti, *xi) for ti, xi in zip(t, run.y.T)])
     series = {"body": zs, "wheel": zu, "body_acceleration": out[:, 0],
               "crew_acceleration": out[:, 2] if seat is not None else out[:, 0],
               "tyre_deflection": np.sin(w * t) - zu, "dynamic_load": out[:, 3]}
-    basis = np.column_stack([np.sin(w * t), np.cos(w * t)])  # x = Re(H e^{iωt})·: sin → Re H, cos → Im H
+    basis = np.column_stack([np.sin(w * t), np.cos(w * t)])  # y = Im e^{iωt}: x = Im(H e^{iωt}) = Re H sin + Im H cos
     return {k: complex(*np.linalg.lstsq(basis, v, rcond=None)[0]) for k, v in series.items()}
 
 
