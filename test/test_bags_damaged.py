@@ -120,11 +120,6 @@ def log_time_jumps_back(tmp_path: Path) -> Path:
     return sqlite_edited(tmp_path, "UPDATE messages SET timestamp = timestamp - 10000000000 WHERE id > 8000")
 
 
-def log_times_equal(tmp_path: Path) -> Path:
-    return sqlite_edited(tmp_path, "UPDATE messages SET timestamp = (SELECT timestamp FROM messages WHERE id = 3000) "
-                                   "WHERE id BETWEEN 3000 AND 3010 AND topic_id = (SELECT topic_id FROM messages WHERE id = 3000)")
-
-
 def log_time_negative(tmp_path: Path) -> Path:
     return sqlite_edited(tmp_path, "UPDATE messages SET timestamp = -timestamp WHERE id = 3000")
 
@@ -191,16 +186,15 @@ def db3_missing(tmp_path: Path) -> Path:
 DAMAGE = {
     "range messages deleted from the storage": (ranges_deleted, "read 0 range messages where the bag records"),
     "the range type changed in the storage": (type_changed_in_storage, "its storage says std_msgs/msg/Float32"),
-    "every message duplicated": (all_duplicated, "log time does not go back"),  # the copies come after the originals
+    "every message duplicated": (all_duplicated, "appears twice (same topic, time and bytes)"),
     "a file listed twice in metadata.yaml": (file_listed_twice, "lists"),
     "one bit flipped in an MCAP chunk": (bit_flipped, "data section CRC mismatch"),
     "a chunk damaged behind a valid data CRC": (chunk_flipped_behind_a_valid_data_crc, "chunk at byte"),
     "a bit flipped in the MCAP summary": (summary_flipped, "summary CRC mismatch"),
     "sqlite3 log time jumps 10 s back": (log_time_jumps_back, "9.98 s before the message written before it"),
-    "sqlite3 log times equal": (log_times_equal, "at the same time as the message written before it"),
     "sqlite3 log time negative": (log_time_negative, "negative log time"),
     "sqlite3 log time stored as text": (log_time_as_text, "stored as text"),
-    "sqlite3 log time bit 40 flipped": (log_time_bit_flipped, "log time does not go back"),
+    "sqlite3 log time bit 40 flipped": (log_time_bit_flipped, "the clock did not go back, the log time is damaged"),
     "sqlite3 newest log time bit 40 flipped": (last_log_time_bit_flipped, "outside the span"),
     "a header stamp bit flipped": (header_stamp_flipped, "a stamp or log time is damaged"),
     "a CDR message longer than its fields": (cdr_length_damaged, "a length in it is damaged"),
@@ -305,3 +299,99 @@ def test_damaged_sqlite3_log_time_is_refused_or_changes_nothing_that_matters(tmp
 @functools.lru_cache(maxsize=1)
 def _clean() -> Any:
     return replay_offline(BAGS / SQLITE, None, defaults())
+
+
+# ---------------------------------------------------------------- what rosbag2 writes is no damage
+# rosbag2 logs the receive time, or under use_sim_time the node's clock, and orders nothing it
+# writes: equal log times on a topic (a coarse or simulated clock) and rows written out of
+# log-time order are its bags, played in (log time, write order) by its readers and by ours.
+
+
+def rewritten(tmp_path: Path, storage: str, log_time: Any = lambda t: t, order: Any = None, name: str = "bag") -> Path:
+    """The sqlite3 sample written again by rosbags' Writer into ``storage``, each log time mapped by
+    ``log_time`` and the rows written in ``order`` (indices of the sample's log-time order)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from roughtrac_ros.bag.io import typestore
+
+    with BagReader(BAGS / SQLITE, {}) as reader:
+        rows = [(con.topic, con.msgtype, t, bytes(data)) for con, t, data in reader.raw()]
+    writer = Writer(tmp_path / name, version=9, storage_plugin=getattr(StoragePlugin, storage.upper()))
+    writer.open()
+    connections: dict[str, Any] = {}
+    for i in (range(len(rows)) if order is None else order):
+        topic, msgtype, t, data = rows[i]
+        if topic not in connections:
+            connections[topic] = writer.add_connection(topic, msgtype, typestore=typestore())
+        writer.write(connections[topic], log_time(t), data)
+    writer.close()
+    return tmp_path / name
+
+
+def outcome(result: Any) -> dict[str, Any]:
+    """What a replay found, without the clocks it was timed by and the storage's own warning."""
+    kept = ("windows", "messages", "measured_updates", "iri_segments", "classes", "validity", "rejected",
+            "out_of_range_readings", "range_readings_lost", "mount")
+    summary = result.summary()
+    return {k: summary[k] for k in kept} | {"eta_n": [e.eta_n for e in result.estimates],
+                                            "measured": [m.field("eta_n") for m in result.measured]}
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_a_bag_logged_by_a_100_hz_clock_replays_as_the_same_bag_with_distinct_times(tmp_path, storage):
+    """The ranger's 250 Hz under a 100 Hz clock: two or three readings share each log time (the
+    sqlite3 one was refused as damaged); the replay is that of the bag with distinct times."""
+    coarse = rewritten(tmp_path, storage, log_time=lambda t: t // 10_000_000 * 10_000_000, name="coarse")
+    with BagReader(coarse) as reader:
+        times = [t for con, t, _ in reader.raw() if con.topic == "/range"]
+    assert len(times) == 9500 and len(set(times)) == 3800 and times == sorted(times)  # 38 s of 10 ms ticks
+    distinct = replay_offline(rewritten(tmp_path, storage, name="distinct"), None, defaults())
+    assert outcome(distinct) == outcome(_clean())
+    assert outcome(replay_offline(coarse, None, defaults())) == outcome(distinct)
+    assert main(["replay", str(coarse), "--no-output"]) == 0
+
+
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(storage=st.sampled_from(["sqlite3", "mcap"]), seed=st.integers(0, 2**32 - 1))
+def test_rows_written_out_of_log_time_order_replay_in_log_time_order(tmp_path, storage, seed):
+    """rosbag2's writer takes rows in any order (its API, a clock set back): with their stamps
+    going back with them they are no damage, and replay as the bag written in order (the rows of
+    one log time keep their order, which is the order they play in)."""
+    import itertools
+    import random
+    import tempfile
+
+    with BagReader(BAGS / SQLITE, {}) as reader:
+        times = [t for _, t, _ in reader.raw()]
+    ticks = [list(i for i, _ in group) for _, group in itertools.groupby(enumerate(times), key=lambda it: it[1])]
+    random.Random(seed).shuffle(ticks)
+    shuffled = rewritten(Path(tempfile.mkdtemp(dir=tmp_path)), storage, order=[i for tick in ticks for i in tick])
+    assert outcome(replay_offline(shuffled, None, defaults())) == outcome(_clean())
+
+
+def test_a_log_time_alone_moved_back_is_still_damage(tmp_path):
+    """The line the order check draws: a range reading's log time set 6 ms back (past its two
+    predecessors) while its header stamp stays is refused; the same with its stamp set back
+    with it (a clock set back) is not."""
+    import struct
+
+    def moved_back(folder: Path, stamp_too: bool) -> Path:
+        bag = copy(folder, SQLITE)
+        db = sqlite3.connect(next(bag.glob("*.db3")))
+        row_id, data = db.execute("SELECT id, data FROM messages WHERE topic_id = (SELECT id FROM topics WHERE name = '/range') "
+                                  "LIMIT 1 OFFSET 500").fetchone()
+        raw = bytearray(data)
+        if stamp_too:  # the header's stamp (sec, nanosec after the 4-byte CDR header) set back with it
+            sec, nanosec = struct.unpack_from("<iI", raw, 4)
+            struct.pack_into("<iI", raw, 4, *divmod(sec * 1_000_000_000 + nanosec - 6_000_000, 1_000_000_000))
+        db.execute("UPDATE messages SET timestamp = timestamp - 6000000, data = ? WHERE id = ?", (bytes(raw), row_id))
+        db.commit()
+        db.close()
+        return bag
+
+    with pytest.raises(BagError, match=r"is logged at 1700000001994000000 ns, 0.002 s before the message written before it "
+                                       r"on that topic, though its header stamp is \+0.004000 s from that one's: the clock did not go back"):
+        BagReader(moved_back(tmp_path / "alone", stamp_too=False))
+    with BagReader(moved_back(tmp_path / "with_stamp", stamp_too=True)) as reader:
+        stamps = [m.msg.stamp for m in reader.messages() if m.topic == "range"]
+    assert len(stamps) == 9500 and stamps == sorted(stamps) and 1700000001.994 in [round(s, 3) for s in stamps]

@@ -8,11 +8,18 @@ Reading trusts nothing a bag claims without checking it against the others:
 * every MCAP checksum present (chunk, data section, summary) holds;
 * the messages read per topic equal the counts in metadata.yaml and in the MCAP statistics;
 * no message is an exact duplicate of another (same topic, log time and bytes);
-* log times lie within the span metadata.yaml claims, and a sqlite3 file's are integers, not
-  negative, and increase per topic in the order they were written (sqlite3 has no checksums,
-  so its order is the one thing a flipped bit in a timestamp cannot keep);
+* log times lie within the span metadata.yaml claims, and a sqlite3 file's are integers and not
+  negative (ROS time never is);
+* in a sqlite3 file (no checksums), a log time that goes back from the message written before it
+  on its topic goes back with its header stamp: a log time alone moved back is damage;
 * each message's header stamp advances with its log time (within ``STAMP_SLACK``), so a damaged
-  stamp is found even where the storage has no checksum.
+  stamp or log time is found even where the storage has no checksum.
+
+Log times need not differ, nor increase in the order messages were written: rosbag2 guarantees
+neither. Its recorder logs the receive time, or the node's clock under use_sim_time, so a coarse
+or simulated clock gives equal times and a clock set back (a simulation reset, a looped replay's
+/clock) gives earlier ones; its writer keeps the bag's span as the min and max of what it wrote,
+and both its sqlite3 and MCAP readers play in (log time, write order). So do we, for either storage.
 
 A storage that cannot prove its integrity (sqlite3, an MCAP file without CRCs) is named in
 ``BagReader.unproven``: its damage may pass every check, and the replay says so.
@@ -222,8 +229,8 @@ class _Storage:
 
 
 class _Sqlite(_Storage):
-    def __init__(self, path: Path) -> None:
-        self.path = path
+    def __init__(self, path: Path, compressed: bool = False) -> None:
+        self.path, self._compressed = path, compressed
         try:
             self.db = sqlite3.connect(f"file:{path}?mode=ro&immutable=1", uri=True)
             self._topics = {int(i): (str(n), str(t)) for i, n, t in self.db.execute("SELECT id, name, type FROM topics")}
@@ -244,7 +251,7 @@ class _Sqlite(_Storage):
         return topic_key(self._topics.get(int(topic_id), (f"topic id {topic_id}", ""))[0])
 
     def _check_log_times(self) -> None:
-        """Log times are integers ≥ 0 that increase per topic in the order rows were written."""
+        """Log times are integers ≥ 0, and one that goes back on its topic goes back with its stamp."""
         db, where = self.db, f"sqlite3 file {self.path}"
         row = db.execute("SELECT id, topic_id, typeof(timestamp) FROM messages WHERE typeof(timestamp) != 'integer' LIMIT 1").fetchone()
         if row is not None:
@@ -253,13 +260,33 @@ class _Sqlite(_Storage):
         row = db.execute("SELECT id, topic_id, timestamp FROM messages WHERE timestamp < 0 LIMIT 1").fetchone()
         if row is not None:
             raise BagError(f"{where}: message {row[0]} ({self._name(row[1])}) has a negative log time ({row[2]} ns): the file is damaged")
-        row = db.execute("SELECT id, topic_id, timestamp, previous FROM (SELECT id, topic_id, timestamp, LAG(timestamp) OVER "
-                         "(PARTITION BY topic_id ORDER BY id) AS previous FROM messages) WHERE timestamp <= previous LIMIT 1").fetchone()
-        if row is not None:
-            back = (row[3] - row[2]) * 1e-9
-            raise BagError(f"{where}: message {row[0]} ({self._name(row[1])}) is logged at {row[2]} ns, "
-                           + (f"{back:.9g} s before" if back > 0 else "at the same time as")
-                           + " the message written before it on that topic: log time does not go back, the file is damaged")
+        # Rows whose log time is earlier than the row written before them on their topic: legal where
+        # the clock was set back (the header stamps went back too), rare, so only these are decoded.
+        steps = db.execute("SELECT id, topic_id, timestamp, previous_id, previous FROM (SELECT id, topic_id, timestamp, "
+                           "LAG(id) OVER w AS previous_id, LAG(timestamp) OVER w AS previous FROM messages "
+                           "WINDOW w AS (PARTITION BY topic_id ORDER BY id)) WHERE timestamp < previous").fetchall()
+        for row_id, topic_id, stamp_ns, previous_id, previous_ns in steps:
+            msgtype = self._topics.get(int(topic_id), ("", ""))[1]
+            now, before = (self._header_stamp(msgtype, i) for i in (row_id, previous_id))
+            if now is not None and before is not None and now >= before:
+                raise BagError(f"{where}: message {row_id} ({self._name(topic_id)}) is logged at {stamp_ns} ns, "
+                               f"{(previous_ns - stamp_ns) * 1e-9:.9g} s before the message written before it on that topic, "
+                               f"though its header stamp is {now - before:+.6f} s from that one's: the clock did not go back, "
+                               "the log time is damaged")
+
+    def _header_stamp(self, msgtype: str, row_id: int) -> float | None:
+        """Header stamp [s] of message ``row_id``, None if it has none or does not decode (the
+        replay then names that fault itself)."""
+        from .cdr import fast_reader
+
+        data = self.db.execute("SELECT data FROM messages WHERE id = ?", (row_id,)).fetchone()[0]
+        try:
+            raw = _zstd_decompress(data) if self._compressed else bytes(data)
+            reader = fast_reader(msgtype, raw)
+            stamp = _header_stamp(reader(raw) if reader is not None else typestore().deserialize_cdr(raw, msgtype))
+        except Exception:
+            return None
+        return stamp or None
 
     def topic_types(self) -> dict[str, str]:
         return dict(self._topics.values())
@@ -377,7 +404,7 @@ class BagReader:
         self._storages: list[_Storage] = []
         try:
             for f in self.layout.files:
-                self._storages.append(_Mcap(f) if self.layout.storage == "mcap" else _Sqlite(f))
+                self._storages.append(_Mcap(f) if self.layout.storage == "mcap" else _Sqlite(f, self.layout.compression == "message"))
             self._reconcile()
         except BaseException:
             self.close()
