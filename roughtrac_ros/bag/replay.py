@@ -349,6 +349,28 @@ def _drive(bag: str | Path, topics: dict[str, str | None], required: list[str], 
     return _Run(i + 1, bag_seconds, wall, output, reader.unproven)
 
 
+def _why_no_window(rejected: Counter[str], mounts: list[dict[str, Any]], window_length: float, ranger: str) -> str:
+    """Why no profile window became an estimate, naming the sensor at fault: the ranger when its
+    windows never completed, the imu when they did but each was refused and its readings made the
+    heights (an inertial mount), the stage and its input otherwise."""
+    refused = sum(n for k, n in rejected.items() if k.rsplit("/", 1)[-1] == "profile_psd")
+    imu_dropped = rejected.get("imu", 0)
+    on_imu = sum(m.get("readings_inertial", 0) + m.get("readings_settling", 0) for m in mounts)
+    if refused and on_imu:
+        saturated = sum(m.get("imu_saturated", 0) for m in mounts)
+        return (f"{refused} profile windows completed and each was refused by the enveloping filter; their heights came "
+                f"from the ranger's {on_imu} readings on the imu (inertial mount), so the imu's accelerations made them: "
+                f"check the imu topic ({saturated} samples saturated, {imu_dropped} dropped), or set use_imu false")
+    if refused:
+        return (f"{refused} profile windows completed and each was refused by the enveloping filter: the ranger's "
+                f"heights are no road's ({dict(rejected)} dropped)")
+    stages = {k: n for k, n in rejected.items() if k.rsplit("/", 1)[-1] in ("response_psd", "advice")}
+    if stages:
+        return f"profile windows completed but the stages after them refused each ({stages} dropped)"
+    return (f"{ranger} do not cover one window_length ({window_length:g} m) of travel, or were all rejected "
+            f"({dict(rejected) or 'none'} dropped)")
+
+
 VIEW_MCAP = OutputKind("view MCAP")
 
 
@@ -389,9 +411,10 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
             raise BagError(f"{bag}: {missing}: set wheel_joint to the wheel's joint, or its η_n would rest on the "
                            "slip and torque parameters")
         if not result.estimates:
-            raise BagError(f"{bag}: no profile window completed in {messages} messages: its range readings do not "
-                           f"cover one window_length ({values['window_length']:g} m) of travel, or were all rejected "
-                           f"({chain.profile.dropped_readings} out of range, {dict(chain.rejected) or 'none'} dropped)")
+            why = _why_no_window(chain.rejected, [chain.profile.mount_values()], values["window_length"],
+                                 f"its range readings ({chain.profile.dropped_readings} out of range)")
+            raise BagError(f"{bag}: no {'profile window completed' if why.startswith('its range') else 'traction estimate'} "
+                           f"in {messages} messages: {why}")
 
     try:
         _drive(bag, {t: INPUT_TYPES[t] for t in Chain.TOPICS}, ["range"], out, overwrite, progress, take, check).record(result)
@@ -495,9 +518,11 @@ def replay_vehicle(bag: str | Path, out: str | Path | None, values: dict[str, An
             if missing:
                 raise BagError(f"{bag}: wheel {name}'s {missing}: fix its joint in the vehicle file")
         if not result.vehicle:
-            raise BagError(f"{bag}: no vehicle state in {messages} messages: its rangers "
-                           f"({', '.join(chain.range_topics)}) do not cover one window_length of travel before every "
-                           f"driven wheel reaches it, or the wheels' states were refused ({dict(chain.all_rejected) or 'none'})")
+            raise BagError(f"{bag}: no vehicle state in {messages} messages: "
+                           + _why_no_window(chain.all_rejected, [t.mount_values() for t in chain.tracks.values()],
+                                            (values | spec.parameters)["window_length"],
+                                            f"its rangers' readings ({', '.join(chain.range_topics)}), before every driven wheel "
+                                            "reaches them,"))
 
     _drive(bag, chain.topics, list(chain.range_topics), out, overwrite, progress, take, check).record(result)
     result.rejected = chain.all_rejected

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from ..graph.config import ALL as PARAMETERS
+from ..graph.config import BOUNDED
 from ..model.errors import RoughtracError
 
 PROG = "roughtrac"
@@ -59,7 +60,7 @@ def _shown(bound: float | None, missing: str, integer: bool) -> str:
 
 def parameter_number(option: str, name: str, low_open: bool = False) -> Callable[[str], Any]:
     """A bounded number taking its range from the graph's parameter table (one set of limits)."""
-    spec = PARAMETERS[name]
+    spec = BOUNDED[name]
     unit = spec.description.rsplit("[", 1)[-1].split("]")[0] if "[" in spec.description else ""
     return number(option, spec.low, spec.high, unit, low_open=low_open, integer=isinstance(spec.default, int))
 
@@ -102,8 +103,8 @@ def add_operating_point(p: argparse.ArgumentParser, with_road: bool = True) -> N
     add_model_options(p)
 
 
-def add_model_options(p: argparse.ArgumentParser) -> None:
-    """The tyre, envelope and frequency band."""
+def add_model_options(p: argparse.ArgumentParser, band: bool = True) -> None:
+    """The tyre, envelope and (with ``band``) the frequency band."""
     env = p.add_argument_group("tyre and envelope")
     env.add_argument("--tyre", metavar="FILE", default=None,
                      help="tyre file (YAML, config/tyres/README.md; default the thesis's 7:00 R16 XCL)")
@@ -123,9 +124,11 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
                      default=None, help="contact-length coefficient q [m/N^0.5] (default eq. 6.3)")
     env.add_argument("--recovery-constant", type=parameter_number("--recovery-constant", "tyre_recovery_constant"), default=None,
                      help="A in ξ = 1 − exp(−A·D/H): 7 radial, 15 bias")
-    env.add_argument("--band", type=number("--band", 1e-3, 1e4, "Hz", low_open=True), nargs=2, default=(0.1, 20.0),
-                     metavar=("LOW", "HIGH"), help="frequency band [Hz] (default 0.1 20)")
-    env.add_argument("--bins", type=parameter_number("--bins", "band_bins"), default=200, help="quadrature points over the band (default 200)")
+    if band:
+        env.add_argument("--band", type=number("--band", 1e-3, 1e4, "Hz", low_open=True), nargs=2, default=(0.1, 20.0),
+                         metavar=("LOW", "HIGH"), help="frequency band [Hz] (default 0.1 20)")
+        env.add_argument("--bins", type=parameter_number("--bins", "band_bins"), default=200,
+                         help="quadrature points over the band (default 200)")
 
 
 def add_params_options(p: argparse.ArgumentParser) -> None:

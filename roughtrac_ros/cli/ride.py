@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 from ..graph.config import ALL as PARAMETERS
+from ..graph.config import SEAT
 from .common import add_model_options, add_road_options, emit, number, parameter_number
 from .model import envelope_of, road_of, tyre_of
 
@@ -64,21 +65,23 @@ def add_quarter_car_options(p: argparse.ArgumentParser, always: bool) -> None:
     car.add_argument("--vehicle", metavar="FILE", default=None,
                      help="a vehicle file: the quarter car (and tyre file) of its wheel --wheel")
     car.add_argument("--wheel", metavar="NAME", default=None, help="the wheel of --vehicle")
-    car.add_argument("--sprung-mass", type=number("--sprung-mass", 0.0, 1e5, "kg", low_open=True),
+    # Bounded as the parameters (and a vehicle file's suspension block) are: graph.config's table.
+    car.add_argument("--sprung-mass", type=parameter_number("--sprung-mass", "sprung_mass", low_open=True),
                      default=m_s if always else None,
                      help="the wheel's share of the body [kg]" + (f" (default {m_s:g})" if always else ""))
-    car.add_argument("--unsprung-mass", type=number("--unsprung-mass", 0.0, 1e4, "kg", low_open=True), default=m_u,
+    car.add_argument("--unsprung-mass", type=parameter_number("--unsprung-mass", "unsprung_mass"), default=m_u,
                      help=f"wheel, hub and axle share [kg] (default {m_u:g})")
-    car.add_argument("--suspension-stiffness", type=number("--suspension-stiffness", 0.0, 1e8, "N/m", low_open=True),
+    car.add_argument("--suspension-stiffness", type=parameter_number("--suspension-stiffness", "suspension_stiffness"),
                      default=k_s, help=f"suspension stiffness at the wheel [N/m] (default {k_s:g})")
-    car.add_argument("--suspension-damping", type=number("--suspension-damping", 0.0, 1e6, "N·s/m"), default=c_s,
+    car.add_argument("--suspension-damping", type=parameter_number("--suspension-damping", "suspension_damping"), default=c_s,
                      help=f"suspension damping at the wheel [N·s/m] (default {c_s:g})")
-    car.add_argument("--seat-mass", type=number("--seat-mass", 0.0, 500.0, "kg", low_open=True), default=None,
+    car.add_argument("--seat-mass", type=parameter_number("--seat-mass", "seat_mass", low_open=True), default=None,
                      help="the occupant's mass on the seat [kg] (with --seat-stiffness, --seat-damping)")
-    car.add_argument("--seat-stiffness", type=number("--seat-stiffness", 0.0, 1e7, "N/m", low_open=True), default=4.0e4,
-                     help="seat cushion stiffness [N/m] (default 40000)")
-    car.add_argument("--seat-damping", type=number("--seat-damping", 0.0, 1e5, "N·s/m"), default=8.0e2,
-                     help="seat cushion damping [N·s/m] (default 800)")
+    car.add_argument("--seat-stiffness", type=parameter_number("--seat-stiffness", "seat_stiffness", low_open=True),
+                     default=SEAT["seat_stiffness"].default,
+                     help=f"seat cushion stiffness [N/m] (default {SEAT['seat_stiffness'].default:g})")
+    car.add_argument("--seat-damping", type=parameter_number("--seat-damping", "seat_damping"), default=SEAT["seat_damping"].default,
+                     help=f"seat cushion damping [N·s/m] (default {SEAT['seat_damping'].default:g})")
 
 
 def quarter_car_of(args: argparse.Namespace) -> Any:
@@ -129,6 +132,7 @@ def register(sub: Any) -> None:
                     help="daily exposure for the health guidance [h] (default 8)")
     add_road_options(p)
     add_quarter_car_options(p, always=True)
-    add_model_options(p)
+    # No --band or --bins: ISO 2631-1 fixes the band a_w weighs (model.ride.BAND), on its own grid.
+    add_model_options(p, band=False)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_ride)

@@ -13,6 +13,7 @@ from typing import Any
 from ..model.errors import RoughtracError
 from ..model.iso8608 import CLASSES
 from ..model.limits import LIMITS
+from ..model.text_file import printable
 
 
 def _range(limit: str) -> tuple[float, float]:
@@ -29,6 +30,13 @@ class Spec:
     low: float | None = None
     high: float | None = None
     choices: tuple[str, ...] | None = None
+
+    @property
+    def span(self) -> tuple[float, float]:
+        """(low, high) of a bounded number."""
+        if self.low is None or self.high is None:
+            raise TypeError("an unbounded parameter has no span")
+        return self.low, self.high
 
     def coerce(self, name: str, value: Any) -> Any:
         """``value`` as this parameter's type (an integer is a valid double, as ROS users write
@@ -51,6 +59,8 @@ class Spec:
                 raise RoughtracError(f"parameter {name} must be a number, got {value!r}")
             try:
                 number = float(value)
+            except OverflowError:  # an integer of hundreds of digits: no double holds it
+                raise RoughtracError(f"parameter {name} must be finite, got an integer of {len(str(value))} digits") from None
             except (TypeError, ValueError):
                 raise RoughtracError(f"parameter {name} must be {'a double' if kind is float else 'an integer'}, got {value!r}") from None
             if not math.isfinite(number):
@@ -75,9 +85,12 @@ TYRE = {
     "tyre_file": Spec("", "tyre file (YAML, config/tyres/README.md); empty = the thesis's 7:00 R16 XCL"),
     "tyre_radius": Spec(0.0, "undeflected tyre radius r_o [m]; 0 = the tyre's", 0.0, LIMITS["tyre outer_radius"].high),
     "tyre_section_height": Spec(0.0, "tyre section height H [m]; 0 = the tyre's", 0.0, LIMITS["tyre section_height"].high),
-    "tyre_stiffness": Spec(0.0, "vertical stiffness k_T [N/m] at every pressure; 0 = the tyre's law (eq. 6.2)", 0.0, 1e9),
-    "tyre_damping_ratio": Spec(0.0, "damping ratio zeta [1] at every pressure; 0 = the tyre's law (eq. 6.4)", 0.0, 10.0),
-    "tyre_contact_coefficient": Spec(0.0, "contact-length coefficient q [m/N^0.5] at every pressure; 0 = the tyre's law (eq. 6.3)", 0.0, 1.0),
+    "tyre_stiffness": Spec(0.0, "vertical stiffness k_T [N/m] at every pressure; 0 = the tyre's law (eq. 6.2)", 0.0,
+                           LIMITS["tyre stiffness"].high),
+    "tyre_damping_ratio": Spec(0.0, "damping ratio zeta [1] at every pressure; 0 = the tyre's law (eq. 6.4)", 0.0,
+                               LIMITS["tyre damping_ratio"].high),
+    "tyre_contact_coefficient": Spec(0.0, "contact-length coefficient q [m/N^0.5] at every pressure; 0 = the tyre's law (eq. 6.3)",
+                                     0.0, LIMITS["tyre contact_coefficient"].high),
     "tyre_recovery_constant": Spec(0.0, "A in xi = 1 - exp(-A D/H): 7 radial, 15 bias [1]; 0 = the tyre's", 0.0,
                                    LIMITS["tyre recovery_constant"].high),
     # The wheel on its suspension (docs/MODEL.md §8): 0 = the thesis's rig, the mass rigidly on the tyre.
@@ -188,6 +201,14 @@ VIEW = {
                                "rate): a PSD is read by eye, and its arrays are most of the view's cost [Hz]", 0.01, 1000.0),
 }
 ALL = TYRE | ENVELOPE | BAND | COMMON | OPERATING | PROFILE | INERTIAL | PREVIEW | TRACK | VEHICLE | VIEW
+# The crew's seat on a wheel's body (a vehicle file's suspension.seat, ride's --seat-*): no node
+# reads it, so it is no parameter, but its bounds live here beside those of the suspension it rides on.
+SEAT = {
+    "seat_mass": Spec(75.0, "the occupant's mass on the seat [kg]", 0.0, 500.0),
+    "seat_stiffness": Spec(4.0e4, "seat cushion stiffness [N/m]", 0.0, 1e7),
+    "seat_damping": Spec(8.0e2, "seat cushion damping [N s/m]", 0.0, 1e5),
+}
+BOUNDED = ALL | SEAT  # every number a file or an option may set, with its bounds
 
 
 # Parameters that only mean something together: each pair must hold low < high wherever both are
@@ -260,16 +281,35 @@ def load_params_file(path: str | Path, node: str | None = None, warn: Callable[[
     if not isinstance(raw, dict):
         raise RoughtracError(f"params file {path}: expected node sections (e.g. '/**: ros__parameters: …'), got {type(raw).__name__}")
     values: dict[str, Any] = {}
-    for section, body in raw.items():
-        name = str(section).rsplit("/", 1)[-1]
+    for section, params in _node_sections(path, raw):
+        name = section.rsplit("/", 1)[-1]
         if name not in ("**", "*") and name != node:
             continue
-        params = body.get("ros__parameters") if isinstance(body, dict) else None
-        if not isinstance(params, dict):
-            raise RoughtracError(f"params file {path}: section {section!r} has no 'ros__parameters' mapping")
         for key, value in params.items():
             if key in ALL:
                 values[key] = ALL[key].coerce(key, value)
             elif key not in ROS_PARAMETERS and warn is not None:
                 warn(f"params file {path}: {key!r} is not a roughtrac parameter; ignored{suggestion(key)}")
     return values
+
+
+def _node_sections(path: Path, raw: dict[Any, Any], prefix: str = "") -> list[tuple[str, dict[str, Any]]]:
+    """(node path, its ros__parameters) of every section, as rcl reads a params file: a node's
+    name or a namespace over nested sections, each ending in ros__parameters. A file of plain
+    ``name: value`` lines is refused, as ``ros2 run --params-file`` refuses it, not ignored."""
+    out: list[tuple[str, dict[str, Any]]] = []
+    for section, body in raw.items():
+        where = f"{prefix}/{section}" if prefix else str(section)
+        if section == "ros__parameters":
+            if not isinstance(body, dict):
+                raise RoughtracError(f"params file {path}: {where} must map parameter names to values")
+            out.append((prefix, body))
+        elif isinstance(body, dict):
+            out += _node_sections(path, body, where)
+        else:
+            raise RoughtracError(f"params file {path}: {where!r} = {printable(repr(body), 40)} is not a node section: a ROS 2 "
+                                 f"params file nests parameters under a node, as '/**: {{ros__parameters: {{{section}: …}}}}' "
+                                 "(ros2 run refuses a flat file too)")
+    if prefix and not out:
+        raise RoughtracError(f"params file {path}: section {prefix!r} has no 'ros__parameters' mapping")
+    return out

@@ -108,8 +108,9 @@ def parse_vehicle(data: Any, source: str = "<vehicle>", base: Path | None = None
             if not isinstance(arm, list) or len(arm) != 3:
                 raise _fail(source, f"tracks.{name}.imu_lever_arm", f"must be [x, y, z] in metres from the IMU, got {arm!r}")
             xyz = tuple(_number(source, c, f"tracks.{name}.imu_lever_arm") for c in arm)
-            if any(abs(c) > 100.0 for c in xyz):
-                raise _fail(source, f"tracks.{name}.imu_lever_arm", "must be within ±100 m of the IMU")
+            low, high = PARAMETERS["imu_lever_x"].span  # the bounds of imu_lever_x, _y, _z, which these become
+            if any(not low <= c <= high for c in xyz):
+                raise _fail(source, f"tracks.{name}.imu_lever_arm", f"must be within ±{high:g} m of the IMU, got {arm!r}")
             levers[name] = (xyz[0], xyz[1], xyz[2])
     wheels_node = top["wheels"]
     if not isinstance(wheels_node, list) or not wheels_node or len(wheels_node) > MAX_WHEELS:
@@ -126,10 +127,14 @@ def parse_vehicle(data: Any, source: str = "<vehicle>", base: Path | None = None
         if not isinstance(w["driven"], bool):
             raise _fail(source, f"{key}.driven", "must be true or false")
         load, offset = _number(source, w["load"], f"{key}.load"), _number(source, w.get("offset", 0.0), f"{key}.offset")
-        if not 1.0 <= load <= 1e6:
-            raise _fail(source, f"{key}.load", f"must be a static load in [1, 1e6] N, got {load:g}")
-        if not 0.0 <= offset <= 100.0:
-            raise _fail(source, f"{key}.offset", f"must be 0..100 m behind the track's ranger, got {offset:g}")
+        low, high = PARAMETERS["tyre_mass"].span  # the load becomes the wheel's tyre_mass, load / g
+        if not low * GRAVITY <= load <= high * GRAVITY:
+            raise _fail(source, f"{key}.load", f"must be a static load in [{low * GRAVITY:g}, {high * GRAVITY:g}] N "
+                                                f"(parameter tyre_mass's [{low:g}, {high:g}] kg times g), got {load:g}")
+        low, high = PARAMETERS["track_offset"].span
+        if not low <= offset <= high:
+            raise _fail(source, f"{key}.offset", f"must be {low:g}..{high:g} m behind the track's ranger "
+                                                  f"(as parameter track_offset), got {offset:g}")
         tyre_file = str(w.get("tyre_file", "") or "")
         if tyre_file and base is not None and not Path(tyre_file).is_absolute():
             tyre_file = str((base / tyre_file).resolve())
@@ -137,7 +142,11 @@ def parse_vehicle(data: Any, source: str = "<vehicle>", base: Path | None = None
         if not isinstance(joint, str) or not joint.strip():
             raise _fail(source, f"{key}.joint", f"must name the wheel's joint in joint_states, got {joint!r}")
         car = _suspension(source, f"{key}.suspension", w["suspension"], load) if "suspension" in w else None
-        wheels.append(WheelSpec(name, joint, tyre_file, load, w["driven"], w["track"], offset, car))
+        wheel = WheelSpec(name, joint, tyre_file, load, w["driven"], w["track"], offset, car)
+        for parameter, value in wheel_parameters(wheel).items():  # and what they sum to (a seat's mass is sprung)
+            if isinstance(value, float):
+                _bounded(source, value, key, parameter)
+        wheels.append(wheel)
     names = [w.name for w in wheels]
     if len(set(names)) != len(names):
         raise _fail(source, "wheels", "two wheels share a name")
@@ -173,12 +182,13 @@ def _suspension(source: str, key: str, node: Any, load: float) -> QuarterCar:
     seat = None
     if s.get("seat") is not None:
         c = _keys(source, s["seat"], f"{key}.seat", SEAT_KEYS, SEAT_KEYS)
+        seat_values = [_bounded(source, c[k], f"{key}.seat.{k}", SEAT_BOUNDS[k]) for k in SEAT_KEYS]
         try:
-            seat = Seat(*(_number(source, c[k], f"{key}.seat.{k}") for k in SEAT_KEYS))
+            seat = Seat(*seat_values)
         except RoughtracError as exc:
             raise _fail(source, f"{key}.seat", str(exc)) from None
+    m_s, m_u, k_s, c_s = (_bounded(source, s[k], f"{key}.{k}", SUSPENSION_PARAMETERS[k]) for k in SUSPENSION_PARAMETERS)
     try:
-        m_s, m_u, k_s, c_s = (_number(source, s[k], f"{key}.{k}") for k in ("sprung_mass", "unsprung_mass", "stiffness", "damping"))
         car = QuarterCar(m_s, m_u, k_s, c_s, seat)
     except RoughtracError as exc:
         raise _fail(source, key, str(exc)) from None
@@ -186,6 +196,24 @@ def _suspension(source: str, key: str, node: Any, load: float) -> QuarterCar:
         raise _fail(source, key, f"its masses carry {car.static_load:.1f} N, the wheel's load is {load:g} N: "
                                  f"they must agree within {LOAD_TOLERANCE * 100:g} %")
     return car
+
+
+# A suspension's keys and the parameters they become (wheel_parameters): one set of bounds for both.
+SUSPENSION_PARAMETERS = {"sprung_mass": "sprung_mass", "unsprung_mass": "unsprung_mass", "stiffness": "suspension_stiffness",
+                         "damping": "suspension_damping"}
+SEAT_BOUNDS = {"mass": "seat_mass", "stiffness": "seat_stiffness", "damping": "seat_damping"}  # config.SEAT
+
+
+def _bounded(source: str, value: Any, key: str, parameter: str) -> float:
+    """The number at ``key``, within the bounds of the ``parameter`` it becomes (as -p bounds it)."""
+    from .config import BOUNDED
+
+    number = _number(source, value, key)
+    try:
+        BOUNDED[parameter].coerce(parameter, number)
+    except RoughtracError as exc:
+        raise _fail(source, key, str(exc)) from None
+    return number
 
 
 WHEEL_PARAMETERS = ("tyre_file", "tyre_mass", "wheel_joint", "track_offset", "input_margin", "source", "sprung_mass",
@@ -197,9 +225,15 @@ MAX_BYTES = 1 << 20  # a vehicle file of more is not one
 
 
 def _number(source: str, value: Any, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise _fail(source, key, f"must be a number, got {value!r}")
-    return float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # an integer of hundreds of digits
+        raise _fail(source, key, f"must be a finite number, got an integer of {len(str(value))} digits") from None
+    if not math.isfinite(number):
+        raise _fail(source, key, f"must be a finite number, got {value!r}")
+    return number
 
 
 def load_vehicle(path: str | Path) -> VehicleSpec:

@@ -93,21 +93,36 @@ def read_text(path: str | Path, what: str, max_bytes: int, encoding: str = "utf-
 
 def parse_yaml(text: str, what: str, where: str | Path) -> Any:
     """The YAML document ``text`` of the ``what`` at ``where``, refused past the nesting and the
-    expanded-size bounds (checked on the parser's events, before anything is built)."""
+    expanded-size bounds, and with a key given twice in one mapping (YAML would keep the last
+    silently), all checked on the parser's events, before anything is built."""
     import yaml
 
     loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
     sizes: dict[str, int] = {}  # anchor → nodes of its subtree, expanded
     stack: list[list[Any]] = [[0, None]]  # per open collection: [nodes so far, its anchor]
+    # per open collection: None for a sequence, else [its keys so far → their line, whether a key comes next]
+    keys: list[list[Any] | None] = [None]
     try:
         for event in yaml.parse(text, Loader=loader):
+            if isinstance(event, (yaml.ScalarEvent, yaml.AliasEvent, yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                mapping = keys[-1]
+                if mapping is not None:
+                    if mapping[1] and isinstance(event, yaml.ScalarEvent) and event.value != "<<":
+                        line, first = (event.start_mark.line + 1 if event.start_mark else 0), mapping[0].get(event.value)
+                        mapping[0][event.value] = line
+                        if first is not None:
+                            raise RoughtracError(f"{what} {where}: key {printable(event.value, 80)!r} at line {line} is given "
+                                                 f"twice in one mapping (first at line {first}): YAML would keep only the last")
+                    mapping[1] = not mapping[1]
             if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
                 stack.append([1, event.anchor])
+                keys.append([{}, True] if isinstance(event, yaml.MappingStartEvent) else None)
                 if len(stack) > YAML_MAX_DEPTH + 1:
                     raise RoughtracError(f"{what} {where}: nested deeper than {YAML_MAX_DEPTH} levels, not a {what}")
                 continue
             if isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
                 size, anchor = stack.pop()
+                keys.pop()
             elif isinstance(event, yaml.ScalarEvent):
                 size, anchor = 1, event.anchor
             elif isinstance(event, yaml.AliasEvent):

@@ -61,10 +61,13 @@ class _Reader:
                 try:
                     node = float(node)  # YAML 1.1 reads 30e3 (no dot) as a string
                 except ValueError:
-                    raise self.fail(key, f"must be a number, got {node!r}") from None
+                    raise self.fail(key, f"must be a number, got {printable(node, 40)!r}") from None
             else:
                 raise self.fail(key, f"must be a number, got {type(node).__name__}")
-        value = float(node)
+        try:
+            value = float(node)
+        except OverflowError:  # an integer of hundreds of digits
+            raise self.fail(key, f"must be finite, got an integer of {len(str(node))} digits") from None
         if not math.isfinite(value):
             raise self.fail(key, f"must be finite, got {value}")
         return value
@@ -138,7 +141,7 @@ def _law(r: _Reader, node: Any, key: str, pressure_range: tuple[float, float]) -
         coeff = r.mapping(node, key, names, names)
         law = form(r.number(coeff[names[0]], f"{key}.{names[0]}"), r.number(coeff[names[1]], f"{key}.{names[1]}"))
     try:
-        check_positive(law, pressure_range, key)
+        check_positive(law, pressure_range, key, f"tyre {key}")  # bounded as its tyre_{key} parameter is
     except RoughtracError as exc:
         raise r.fail(key, str(exc).split(": ", 1)[-1]) from None
     return law

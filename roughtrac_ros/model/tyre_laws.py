@@ -89,9 +89,10 @@ class TableLaw:
 Law = LinearLaw | LogLaw | TableLaw
 
 
-def check_positive(law: Law, pressure_range: tuple[float, float], name: str) -> None:
+def check_positive(law: Law, pressure_range: tuple[float, float], name: str, limit: str | None = None) -> None:
     """Raise unless ``law`` is finite and positive over ``pressure_range`` [Pa] (its ends and
-    200 log-spaced points between: the forms are monotonic or piecewise linear in log P)."""
+    200 log-spaced points between: the forms are monotonic or piecewise linear in log P), and
+    within ``limit`` of model.limits (the bounds of the value's own parameter) if given."""
     low, high = pressure_range
     grid = np.geomspace(low, high, 200)
     if isinstance(law, TableLaw):
@@ -106,3 +107,12 @@ def check_positive(law: Law, pressure_range: tuple[float, float], name: str) -> 
         p = float(grid[np.argmax(bad)])
         raise RoughtracError(f"{name}: the law gives {float(values[np.argmax(bad)]):.4g} at {p / 1e3:.4g} kPa, inside the "
                              f"pressure_range {low / 1e3:g}-{high / 1e3:g} kPa (it must stay positive there)")
+    if limit is not None:
+        from .limits import LIMITS
+
+        high_bad = values > LIMITS[limit].high
+        if np.any(high_bad):
+            p = float(grid[np.argmax(high_bad)])
+            raise RoughtracError(f"{name}: the law gives {float(values[np.argmax(high_bad)]):.4g} at {p / 1e3:.4g} kPa, inside "
+                                 f"the pressure_range {low / 1e3:g}-{high / 1e3:g} kPa, where {limit} must be in "
+                                 f"{LIMITS[limit].describe()}")
