@@ -395,3 +395,58 @@ def test_a_log_time_alone_moved_back_is_still_damage(tmp_path):
     with BagReader(moved_back(tmp_path / "with_stamp", stamp_too=True)) as reader:
         stamps = [m.msg.stamp for m in reader.messages() if m.topic == "range"]
     assert len(stamps) == 9500 and stamps == sorted(stamps) and 1700000001.994 in [round(s, 3) for s in stamps]
+
+
+# ---------------------------------------------------------------- the sensor an error blames
+BODY = "body_classC_5mps"  # a ranger on a sprung body, with the body's imu
+
+
+def imu_glitched(tmp_path: Path, accel_z: float) -> Path:
+    """The body sample with every imu reading's vertical acceleration set to ``accel_z``."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from roughtrac_ros.bag.io import typestore
+
+    store = typestore()
+    writer = Writer(tmp_path / "imu_glitched", version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    connections: dict[str, Any] = {}
+    with BagReader(BAGS / BODY, {}) as reader:
+        for con, t, data in reader.raw():
+            if con.topic not in connections:
+                connections[con.topic] = writer.add_connection(con.topic, con.msgtype, typestore=store)
+            if con.topic.endswith("imu"):
+                msg = store.deserialize_cdr(bytes(data), con.msgtype)
+                msg.linear_acceleration.z = accel_z
+                data = store.serialize_cdr(msg, con.msgtype)
+            writer.write(connections[con.topic], t, bytes(data))
+    writer.close()
+    return tmp_path / "imu_glitched"
+
+
+def test_windows_refused_for_the_imus_readings_name_the_imu_not_the_ranger(tmp_path, capsys):
+    """The ranger's 7500 readings were fine and 23 windows completed; the imu's accelerations
+    made every window's heights absurd. The error said the range readings did not cover a window."""
+    bag = imu_glitched(tmp_path, 1e100)
+    assert main(["replay", str(bag), "--no-output"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "range readings do not cover" not in err and "no profile window completed" not in err, err
+    assert "no traction estimate" in err and "profile windows completed and each was refused" in err, err
+    assert "came from the ranger's 7500 readings on the imu (inertial mount)" in err and "check the imu topic" in err, err
+
+
+def test_the_no_window_reason_names_the_sensor_at_fault():
+    """The reason alone, for each sensor it can blame (so that it holds whatever the imu's own checks refuse)."""
+    from collections import Counter
+
+    from roughtrac_ros.bag.replay import _why_no_window
+
+    inertial = [{"readings_inertial": 900, "readings_settling": 100, "imu_saturated": 12}]
+    fixed = [{"readings_inertial": 0, "readings_settling": 0}]
+    imu = _why_no_window(Counter({"profile_psd": 3, "imu": 2}), inertial, 20.0, "its range readings")
+    assert imu.startswith("3 profile windows completed") and "1000 readings on the imu" in imu and "12 samples saturated, 2 dropped" in imu
+    ranger = _why_no_window(Counter({"profile_psd": 3}), fixed, 20.0, "its range readings")
+    assert "imu" not in ranger and "the ranger's heights are no road's" in ranger
+    short = _why_no_window(Counter(), fixed, 20.0, "its range readings")
+    assert short.startswith("its range readings do not cover one window_length (20 m)")
+    assert "front_left" in _why_no_window(Counter({"front_left/response_psd": 4}), inertial, 20.0, "its rangers' readings")
