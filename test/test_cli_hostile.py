@@ -176,3 +176,15 @@ def test_fuzzed_command_lines_exit_0_or_2_and_print_no_non_finite_number(capsys,
             json.loads(out, parse_constant=lambda c: (_ for _ in ()).throw(AssertionError(f"{c} in JSON")))
     assert "Traceback" not in err and "internal error" not in err, (argv, err)
 
+
+
+def test_a_params_file_given_to_ros_is_read_as_ours_before_rcl_takes_its_last_key(tmp_path):
+    """rcl keeps the second of two `speed:` keys without a word; run (and every node's main) now
+    refuses the file in one line before ROS starts, as replay --params-file does."""
+    pytest.importorskip("rclpy")
+    params = tmp_path / "p.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    speed: 2.0\n    slip: 0.1\n    speed: 3.0\n")
+    proc = subprocess.run([sys.executable, "-m", "roughtrac_ros.cli", "run", "--duration", "1", "--ros-args", "--params-file",
+                           str(params)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert "key 'speed' at line 5 is given twice in one mapping (first at line 3)" in proc.stderr

@@ -302,6 +302,12 @@ def _params_with(value: object, tmp_path: Path) -> str:
     return str(dump(tmp_path, {"/**": {"ros__parameters": {"speed": value}}}, "p.yaml"))
 
 
+def _params_with_text(number: str, tmp_path: Path) -> str:
+    path = tmp_path / "p.yaml"
+    path.write_text(f"/**:\n  ros__parameters:\n    speed: {number}\n")
+    return str(path)
+
+
 # Each entry point that reads a vehicle, tyre or params file or -p (exit 1, OverflowError, before).
 HUGE = [
     ("vehicle load, replay", lambda d: ["replay", str(VEHICLE_BAG), "--no-output", "--vehicle", _vehicle_with(("wheels", 0, "load"), BIG, d)],
@@ -333,6 +339,10 @@ HUGE = [
     ("params file, batch", lambda d: ["batch", str(ROOT / "bags"), "-o", str(d / "ds"), "--params-file", _params_with(BIG, d)],
      "parameter speed must be finite"),
     ("-p, replay", lambda d: ["replay", str(BAG), "--no-output", "-p", f"speed:={BIG}"], "parameter speed must be finite"),
+    # past the 4300 digits Python turns into an int (a ValueError inside the YAML loader)
+    ("params file of 5000 digits", lambda d: ["replay", str(BAG), "--no-output", "--params-file", _params_with_text("9" * 5000, d)],
+     "a value cannot be read (Exceeds the limit (4300 digits)"),
+    ("-p of 5000 digits", lambda d: ["replay", str(BAG), "--no-output", "-p", "speed:=" + "9" * 5000], "parameter speed must be finite"),
     ("-p, report", lambda d: ["report", str(BAG), "-o", str(d / "r.html"), "-p", f"band_bins:={BIG}"], "parameter band_bins must be finite"),
     ("-p, batch", lambda d: ["batch", str(ROOT / "bags"), "-o", str(d / "ds"), "-p", f"seed:={BIG}"], "parameter seed must be finite"),
 ]
@@ -342,7 +352,7 @@ HUGE = [
 def test_an_integer_of_400_digits_is_one_line_naming_it(tmp_path, capsys, name):
     argv, words = next((a, w) for n, a, w in HUGE if n == name)
     err = one_line(capsys, argv(tmp_path))
-    assert words in err and "OverflowError" not in err and len(err) < 600, err
+    assert words in err and "OverflowError" not in err and len(err) < 2100, err
     assert not list(tmp_path.glob("ds")) and not list(tmp_path.glob("r.html"))  # nothing written
 
 

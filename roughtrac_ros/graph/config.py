@@ -263,7 +263,7 @@ def parse_assignment(text: str) -> tuple[str, Any]:
 
     try:
         value = yaml.safe_load(raw) if raw else raw
-    except yaml.YAMLError:
+    except (yaml.YAMLError, ValueError):  # ValueError: an integer of more digits than Python converts
         value = raw
     return name, spec.coerce(name, value)
 

@@ -135,6 +135,10 @@ def parse_yaml(text: str, what: str, where: str | Path) -> Any:
             if stack[0][0] + sum(level[0] for level in stack[1:]) > YAML_MAX_NODES:
                 raise RoughtracError(f"{what} {where}: its aliases expand to more than {YAML_MAX_NODES} YAML nodes, not a {what}")
         return yaml.load(text, Loader=loader)
+    except RoughtracError:
+        raise
+    except ValueError as exc:  # an integer of more digits than Python converts (sys.get_int_max_str_digits)
+        raise RoughtracError(f"{what} {where}: a value cannot be read ({printable(str(exc), 80)})") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}" if mark is not None else ""

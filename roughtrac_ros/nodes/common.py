@@ -35,7 +35,7 @@ from ..graph.errors import FrameError
 from ..graph.frames import layout
 from ..model.errors import RoughtracError
 from .executor import LeanExecutor
-from .params import Spec, descriptor
+from .params import Spec, check_params_files, descriptor
 from .security import check_security
 from .shutdown import install_stop_handlers, spin_until_stopped, teardown_watchdog
 
@@ -464,6 +464,7 @@ def init_context(args: list[str] | None) -> None:
     middleware cannot honour refused in one line."""
     install_stop_handlers()
     check_security()
+    check_params_files(args)  # a key given twice, which rcl would take silently
     try:
         rclpy_init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # rclpy raises RCLError (not importable by a stable name) for bad args and security

@@ -2,11 +2,28 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
-from ..graph.config import BAND, COMMON, ENVELOPE, INERTIAL, OPERATING, PREVIEW, PROFILE, TRACK, TYRE, VEHICLE, VIEW, Spec
+from ..graph.config import (
+    BAND,
+    COMMON,
+    ENVELOPE,
+    INERTIAL,
+    OPERATING,
+    PREVIEW,
+    PROFILE,
+    TRACK,
+    TYRE,
+    VEHICLE,
+    VIEW,
+    Spec,
+    load_params_file,
+)
 
-__all__ = ["BAND", "COMMON", "ENVELOPE", "INERTIAL", "OPERATING", "PREVIEW", "PROFILE", "TRACK", "TYRE", "VEHICLE", "VIEW", "Spec", "descriptor"]
+__all__ = ["BAND", "COMMON", "ENVELOPE", "INERTIAL", "OPERATING", "PREVIEW", "PROFILE", "TRACK", "TYRE", "VEHICLE", "VIEW", "Spec",
+           "check_params_files", "descriptor"]
 
 
 def descriptor(spec: Spec, name: str) -> ParameterDescriptor:
@@ -29,3 +46,14 @@ def descriptor(spec: Spec, name: str) -> ParameterDescriptor:
         if spec.choices:
             d.additional_constraints = "one of: " + ", ".join(c or "''" for c in spec.choices)
     return d
+
+
+def check_params_files(args: Sequence[str] | None) -> None:
+    """Read every ``--params-file`` of the ROS arguments as the CLI reads one, before rcl does:
+    rcl keeps the last of a key given twice without a word, and names no file or key for a value
+    our parameters refuse; this is one line naming them (rcl's own reading follows)."""
+    argv = list(args or ())
+    ros = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
+    for flag, path in zip(ros, ros[1:]):
+        if flag == "--params-file":
+            load_params_file(path)
