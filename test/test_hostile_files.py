@@ -20,6 +20,8 @@ from roughtrac_ros.model.iri import base_samples, iri_segments
 from roughtrac_ros.model.profile import random_profile
 from roughtrac_ros.model.profile_io import nominal, read_profile, write_profile
 
+from needs import needs
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "config" / "tyres" / "examples"
 BAG = ROOT / "bags" / "rough1_310kPa_3mps"
@@ -252,6 +254,7 @@ def test_every_number_of_a_vehicle_file_is_bounded_as_its_parameter(case, value)
     assert not outside, value
 
 
+@needs("rosbags")
 def test_a_suspension_stiffness_of_1e300_is_refused_wherever_the_file_goes(tmp_path, capsys):
     doc = vehicle_doc()
     put(doc, ("wheels", 0, "suspension", "stiffness"), 1e300)
@@ -268,6 +271,7 @@ def test_a_suspension_stiffness_of_1e300_is_refused_wherever_the_file_goes(tmp_p
     assert "--seat-mass must be in (0, 500] kg" in one_line(capsys, ["ride", "--seat-mass", "600"])
 
 
+@needs("rosbags")
 def test_a_tyre_law_is_bounded_over_its_pressures_as_its_override_is(tmp_path, capsys):
     """k_T = a + b·P of 1e300 N/m, and -p tyre_stiffness:=1e300: both refused with one range."""
     import yaml
@@ -348,7 +352,8 @@ HUGE = [
 ]
 
 
-@pytest.mark.parametrize("name", [h[0] for h in HUGE])
+@pytest.mark.parametrize("name", [pytest.param(h[0], marks=needs("rosbags", *(("pyarrow", "distributed") if "batch" in h[0] else ())))
+                                  for h in HUGE])
 def test_an_integer_of_400_digits_is_one_line_naming_it(tmp_path, capsys, name):
     argv, words = next((a, w) for n, a, w in HUGE if n == name)
     err = one_line(capsys, argv(tmp_path))
@@ -382,6 +387,7 @@ def test_a_key_given_twice_in_one_mapping_is_refused_naming_it_and_its_lines(key
                               f"(first at line {first}): YAML would keep only the last")
 
 
+@needs("rosbags")
 def test_a_duplicated_key_in_each_file_is_one_line(tmp_path, capsys):
     vehicle = VEHICLE.read_text().replace("name: 4x4 example\n", "name: 4x4 example\nname: other\n")
     (tmp_path / "v.yaml").write_text(vehicle.replace("tyres/", str(VEHICLE.parent / "tyres") + "/"))
@@ -394,6 +400,7 @@ def test_a_duplicated_key_in_each_file_is_one_line(tmp_path, capsys):
     assert "params file" in one_line(capsys, ["replay", str(BAG), "--no-output", "--params-file", str(tmp_path / "p.yaml")])
 
 
+@needs("rosbags")
 def test_a_flat_params_file_is_refused_as_ros_refuses_it_and_nested_namespaces_are_read(tmp_path, capsys):
     """`speed: 2.0` alone was ignored: the replay ran at the defaults. rcl refuses such a file
     (a value before ros__parameters), so we do; a namespace over a node section is read as rcl reads it."""
