@@ -17,6 +17,7 @@ from scipy.spatial.transform import Rotation
 from roughtrac_ros.graph.config import defaults
 from roughtrac_ros.graph.profile import FIXED_MOUNT, ProfileConfig, ProfileStage
 from roughtrac_ros.model.errors import RoughtracError
+from roughtrac_ros.model.geometry import unit_quaternion, world_z
 from roughtrac_ros.model.inertial import (
     ZETA,
     DirectHighPass,
@@ -24,9 +25,7 @@ from roughtrac_ros.model.inertial import (
     InertialProfiler,
     cutoff,
     step,
-    unit_quaternion,
     vertical_acceleration,
-    world_z,
 )
 
 
@@ -137,13 +136,15 @@ def _stage(**values):
 
 
 def _drive_stage(stage, seconds, imu_until=math.inf, speed=5.0, saturate_at=None):
-    """Feed a rough road under a still body: range at 250 Hz, IMU at 200 Hz until ``imu_until``."""
+    """Feed a rough road under a still body: range at 250 Hz, IMU at 200 Hz until ``imu_until``
+    (its accelerometer with the bags' σ 0.02 m/s² of noise: a real one never repeats itself)."""
     rng = np.random.default_rng(1)
     events = sorted([(k / 250.0, "range") for k in range(int(seconds * 250))]
                     + [(k / 200.0, "imu") for k in range(int(min(seconds, imu_until) * 200))])
     for t, kind in events:
         if kind == "imu":
-            force = (0.0, 0.0, 9.80665) if saturate_at is None or t < saturate_at else (0.0, 0.0, 400.0)
+            noise = tuple(rng.normal(0.0, 0.02, 3))
+            force = (noise[0], noise[1], 9.80665 + noise[2]) if saturate_at is None or t < saturate_at else (0.0, 0.0, 400.0)
             stage.on_imu(t, force, None, t)
         else:
             stage.on_odom(speed, t, t)
@@ -180,8 +181,9 @@ def test_an_imu_that_stops_restarts_the_profile_on_a_fixed_mount_and_warns():
 
 def test_an_imu_on_another_clock_is_never_used_and_the_note_says_so():
     stage = _stage()
+    rng = np.random.default_rng(3)
     for k in range(400):  # IMU stamps 100 s away from the ranger's
-        stage.on_imu(100.0 + k / 200.0, (0.0, 0.0, 9.80665), None, k / 200.0)
+        stage.on_imu(100.0 + k / 200.0, (0.0, 0.0, 9.80665 + rng.normal(0.0, 0.02)), None, k / 200.0)
     for k in range(500):
         stage.on_odom(5.0, k / 250.0, k / 250.0)
         stage.on_range(k / 250.0, 0.5, 0.05, 2.0, k / 250.0)
@@ -285,3 +287,155 @@ def test_the_cli_line_states_the_mount(capsys):
     assert main(["replay", str(BAGS / "rough1_34kPa_3mps"), "--no-output", "--no-progress", "--json"]) == 0
     got = capsys.readouterr()
     assert json.loads(got.out)["mount"]["mount_note"] == FIXED_MOUNT
+
+
+# ------------------------------------------------------------- glitches and an IMU that contradicts itself
+def _rewrite_imu(src: Path, dst: Path, edit) -> Path:
+    """``src`` copied to ``dst`` with each /imu message (k, log time [ns], rosbags message) passed
+    through ``edit``, which returns the (log time [ns], message) pairs to write in its place."""
+    from roughtrac_ros.bag.io import BagReader, BagWriter
+
+    with BagReader(src, {}) as bag, BagWriter(dst, "mcap") as out:
+        k = 0
+        for con, time_ns, raw in bag.raw():
+            if con.topic.lstrip("/") != "imu":
+                out.write_raw(con.topic, con.msgtype, time_ns, raw)
+                continue
+            for t, msg in edit(k, time_ns, bag.deserialize(raw, con.msgtype)):
+                out.write(con.topic, con.msgtype, t, msg)
+            k += 1
+    return dst
+
+
+def _numbers(node, path=""):
+    """Every number of a JSON document, with where it is."""
+    if isinstance(node, dict):
+        for key, value in node.items():
+            yield from _numbers(value, f"{path}.{key}")
+    elif isinstance(node, list):
+        for i, value in enumerate(node):
+            yield from _numbers(value, f"{path}[{i}]")
+    elif isinstance(node, (int, float)) and not isinstance(node, bool):
+        yield path, float(node)
+
+
+def _frame_rms(frame) -> float:
+    psd = frame.column("psd_y1")
+    return float(np.sqrt(np.sum(0.5 * (psd[1:] + psd[:-1]) * np.diff(frame.rows))))
+
+
+THROUGHPUT = (".wall_seconds", ".real_time_factor", ".messages_per_second", ".messages")
+
+
+@pytest.mark.parametrize("value,count", [(1e100, 2), (100.0 * 9.80665, 3)], ids=["1e100 twice", "a 100 g shock"])
+def test_a_glitch_reaches_no_output(tmp_path, capsys, value, count):
+    """Saturated IMU samples (two of 1e100 m/s², or a 100 g shock of 15 ms) mid-run are not
+    integrated: the filter restarts, and no number of the glitch reaches the summary, its JSON, the
+    output bag's frames or the IRI; the drop is counted and said."""
+    from roughtrac_ros.bag.io import BagReader
+    from roughtrac_ros.cli import main
+    from roughtrac_ros.graph import frames as frames_
+
+    def edit(k, time_ns, msg):
+        if 5200 <= k < 5200 + count:  # 26 s into the run, the first IRI segment done
+            msg.linear_acceleration.z = value
+        return [(time_ns, msg)]
+
+    bag = _rewrite_imu(BAGS / "body_classC_5mps", tmp_path / "glitch", edit)
+    out = tmp_path / "out"
+    args = ["-p", "imu_lever_x:=0.6", "-p", "imu_lever_z:=-0.2"]
+    assert main(["replay", str(bag), "-o", str(out), "--no-progress", "--json", *args]) == 0
+    got = capsys.readouterr()
+    summary = json.loads(got.out)
+    for where, number in _numbers(summary):
+        if not where.endswith(THROUGHPUT):
+            assert math.isfinite(number) and abs(number) < 1e6, (where, number)
+    assert all(0.0 < s["iri"] < 30.0 for s in summary["iri_segments"])  # the road's own: 8 m/km (README)
+    assert summary["road_class"] == "C" and 0.0 < summary["eta_n_min"] <= summary["eta_n_max"] < 1.0
+    m = summary["mount"]
+    assert m["mount"] == "inertial" and m["imu_saturated"] == count and m["imu_restarts"] == 1
+    assert "not integrated" in got.err  # the replay's warning line
+    with BagReader(out, {}) as written:
+        kinds: dict[str, int] = {}
+        for topic, _, _, msg in written.decoded(fast=False):
+            kinds[topic] = kinds.get(topic, 0) + 1
+            if topic == "roughness/profile_psd":
+                frame = frames_.decode(msg, "profile_psd")
+                assert _frame_rms(frame) < 1.0
+            if topic == "roughness/iri":
+                assert 0.0 < frames_.decode(msg, "iri").field("iri") < 30.0
+    assert kinds["roughness/profile_psd"] > 10 and kinds["roughness/iri"] >= 1
+
+
+def _rolled(k, time_ns, msg):
+    """Its orientation rolled 90° about x over an accelerometer that still reads +g along its z."""
+    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = math.sqrt(0.5), 0.0, 0.0, math.sqrt(0.5)
+    return [(time_ns, msg)]
+
+
+def _five_hz(k, time_ns, msg):
+    return [(time_ns, msg)] if k % 40 == 0 else []
+
+
+def _dead(k, time_ns, msg):
+    msg.linear_acceleration.x = msg.linear_acceleration.y = msg.linear_acceleration.z = 0.0
+    return [(time_ns, msg)]
+
+
+def _stuck(k, time_ns, msg):
+    msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = 0.03, -0.02, 9.85
+    return [(time_ns, msg)]
+
+
+def _repeated(k, time_ns, msg):
+    """A 20 Hz IMU whose driver sends each sample ten times, one stamp for all (log times 5 ms apart)."""
+    if k % 10:
+        return []
+    return [(time_ns + j * 5_000_000, msg) for j in range(10)]
+
+
+IMU_FAULTS = {"rolled 90°": (_rolled, "contradicts itself"), "5 Hz": (_five_hz, "samples at 5 Hz"),
+              "dead": (_dead, "dead (it reads zero)"), "stuck": (_stuck, "stuck at (0.03, -0.02, 9.85)"),
+              "repeated stamps": (_repeated, "repeated stamps not counted), below the 40 Hz")}
+
+
+@pytest.fixture(scope="module")
+def fixed_body_run():
+    return replay_offline(BAGS / "body_classC_5mps", None, defaults() | {"use_imu": False}, progress=False)
+
+
+@pytest.mark.parametrize("case", IMU_FAULTS, ids=list(IMU_FAULTS))
+def test_an_imu_that_contradicts_itself_is_not_believed(tmp_path, capsys, case, fixed_body_run):
+    """An IMU whose orientation puts gravity sideways, one too slow for the band, a dead or stuck
+    accelerometer, repeated stamps: each falls back to the fixed mount with one line saying why
+    (the summary's mount_note, the console's mount line, /diagnostics' imu_fault), and the class C
+    road reads as the fixed mount reads it (C), not the class A of a believed IMU."""
+    from roughtrac_ros.cli import main
+
+    edit, words = IMU_FAULTS[case]
+    bag = _rewrite_imu(BAGS / "body_classC_5mps", tmp_path / "imu", edit)
+    r = replay_offline(bag, None, defaults() | INERTIAL, progress=False)
+    s = r.summary()
+    m = s["mount"]
+    assert m["mount"] == "fixed" and m["readings_inertial"] == 0, m
+    assert words in m["imu_fault"] and m["mount_note"] == f"fixed mount: {m['imu_fault']}, so the ranger was taken on a fixed mount"
+    assert s["road_class"] == "C" and "A" not in s["classes"]
+    # Every window on the fixed mount; the first second (a stuck accelerometer's judging) may cost one.
+    assert fixed_body_run.summary()["windows"] - 1 <= s["windows"] <= fixed_body_run.summary()["windows"]
+    args = ["-p", "imu_lever_x:=0.6", "-p", "imu_lever_z:=-0.2"]
+    assert main(["replay", str(bag), "--no-output", "--no-progress", *args]) == 0
+    out = capsys.readouterr()
+    assert f"ranger mount: {m['mount_note']}" in out.out and out.out.count(words) == 1
+    assert "imu: not used from t =" in out.err  # the stage's warning, as the node logs it
+
+
+def test_the_imu_rate_counts_distinct_stamps_and_ignores_a_gap():
+    from roughtrac_ros.model.inertial import ImuCheck
+
+    check = ImuCheck(40.0)
+    stamps = [k / 200.0 for k in range(100)] + [3.0 + k / 200.0 for k in range(50)]  # a 2.5 s gap
+    for t in stamps:
+        for _ in range(3):  # every stamp three times
+            check.see(t, (0.001 * t, 0.0, 9.8 + 0.01 * math.sin(t * 50)), 0.0)
+    assert check.rate == pytest.approx(200.0, rel=1e-9) and check.repeated == 2 * len(stamps)
+    assert check.fault == ""

@@ -16,7 +16,8 @@ from roughtrac_ros.graph.config import defaults
 from roughtrac_ros.graph.errors import FrameError
 from roughtrac_ros.graph.points import FLOAT32, FLOAT64, Cloud, decode_xyz
 from roughtrac_ros.graph.preview import PreviewConfig, PreviewStage
-from roughtrac_ros.model.preview import Mount, Pose, TrackMap, rpy_matrix
+from roughtrac_ros.model.geometry import rpy_matrix
+from roughtrac_ros.model.preview import Mount, Pose, TrackMap
 
 
 def _pack(xyz: np.ndarray, rows: int, kinds: tuple[int, int, int], order: str, pad: int, row_pad: int,

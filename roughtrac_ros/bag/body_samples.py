@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ..model.geometry import STANDARD_GRAVITY
 from ..model.iso8608 import go_of_class
 from ..model.profile import random_profile
 from ..model.quarter_car import QuarterCar
@@ -112,7 +113,7 @@ def write_body_run(run: BodyRun, directory: Path, overwrite: bool = True) -> Pat
     covariance = np.diag([1e-4, 1e-4, 1e-4]).ravel()
     for t in _ticks(0.0, run.duration, IMU_RATE):
         theta = pitch(t)
-        specific = _world_to_body(theta, (0.0, 0.0, float(np.interp(t, t_body, a_body)) + 9.80665))
+        specific = _world_to_body(theta, (0.0, 0.0, float(np.interp(t, t_body, a_body)) + STANDARD_GRAVITY))
         fx, fy, fz = (float(f + b + rng.normal(0.0, IMU_NOISE)) for f, b in zip(specific, IMU_BIAS))
         rate = PITCH[0] * 2.0 * math.pi * PITCH[1] * math.cos(2.0 * math.pi * PITCH[1] * t)
         h, ns = header(t, "imu_link")

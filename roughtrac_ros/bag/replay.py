@@ -92,6 +92,7 @@ class ReplayResult:
     preview: dict[str, Any] = field(default_factory=dict)  # the lidar's previews and their checks (PreviewStage.values)
     checks: list[PreviewCheck] = field(default_factory=list)  # each preview against the drive-over
     view_mcap: Path | None = None  # the live view's channels of this replay, for Foxglove
+    warnings: list[str] = field(default_factory=list)  # what the stages said (the nodes' log lines), for the console
 
     def summary(self) -> dict[str, Any]:
         """Road class, η_n mean and range, throughput."""
@@ -131,9 +132,10 @@ class ReplayResult:
 class Chain:
     """The four stages wired as the graph wires them, clocked by message time."""
 
-    def __init__(self, values: dict[str, Any]) -> None:
+    def __init__(self, values: dict[str, Any], warn: Callable[[str], None] = lambda _: None) -> None:
         values = dict(values) | {"source": "range"}
-        self.profile = ProfileStage(ProfileConfig.build(values))
+        self.warn = warn
+        self.profile = ProfileStage(ProfileConfig.build(values), warn)
         self.wheel = WheelChain(values)
         self.envelope, self.response, self.efficiency = self.wheel.envelope, self.wheel.response, self.wheel.efficiency
         self.rejected = self.wheel.rejected
@@ -161,7 +163,7 @@ class Chain:
                 self.profile.on_imu(r.stamp, r.force, r.orientation, now)
             elif topic == "points":
                 if self.preview is None and self.preview_config is not None:
-                    self.preview = PreviewChain(self.preview_config)
+                    self.preview = PreviewChain(self.preview_config, self.warn)
                     if self.last_odom is not None:
                         self.preview.stage.on_odom(*self.last_odom)
                 if self.preview is not None:
@@ -250,6 +252,8 @@ class VehicleChain:
         total = Counter(self.rejected)
         for name, chain in self.wheels.items():
             total.update({f"{name}/{k}": v for k, v in chain.rejected.items()})
+        for name, stage in self.tracks.items():
+            total.update({f"{name}/{k}": v for k, v in stage.refused.items()})  # implausible, never published
         return total
 
 
@@ -378,8 +382,8 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
                    overwrite: bool = False, view_mcap: str | Path | None = None) -> ReplayResult:
     """Run the chain over ``bag``; write frames and estimates to ``out`` (MCAP) unless None, and
     to ``view_mcap`` the live view's named-field JSON channels of them (for Foxglove) unless None."""
-    chain = Chain(values)
     result = ReplayResult()
+    chain = Chain(values, result.warnings.append)
     profile: list[Frame] = []  # the latest profile window (a held one, track_offset or input_margin, goes on later)
     staged = recording = None
     if view_mcap is not None:
@@ -426,7 +430,7 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
     if staged is not None and recording is not None:
         recording.close()
         result.view_mcap = staged.commit()
-    result.rejected = chain.rejected
+    result.rejected = chain.rejected + chain.profile.refused  # the wheel's refusals, and the source's (never published)
     result.dropped_readings = chain.profile.dropped_readings
     result.range_readings_lost = chain.profile.gaps.lost
     result.mount = chain.profile.mount_values()

@@ -28,7 +28,8 @@ def _warn_unproven(summary: dict[str, Any]) -> None:
 def _mount_line(name: str, m: dict[str, Any]) -> None:
     """The ranger mount's line: inertial with the IMU's health, or the fixed-mount assumption stated."""
     if m["mount"] == "inertial":
-        print(f"  {name}ranger mount: inertial (imu {m['imu_rate_hz']:.0f} Hz, {m['imu_saturated']} saturated, "
+        dropped = f" and not integrated ({m['imu_restarts']} filter restarts)" if m["imu_saturated"] else ""
+        print(f"  {name}ranger mount: inertial (imu {m['imu_rate_hz']:.0f} Hz, {m['imu_saturated']} saturated{dropped}, "
               f"high-pass at {m['imu_cutoff_wavelength_m']:g} m; {m['readings_settling']} readings while its filter settled)")
     else:
         print(f"  {name}ranger mount: {m['mount_note']}")
@@ -62,6 +63,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     result = replay_offline(args.bag, out, values, progress=progress, overwrite=args.overwrite, view_mcap=args.view_mcap)
     s = result.summary()
     _warn_unproven(s)
+    for line in result.warnings:
+        warn(line)
     if args.json:
         print(json.dumps(s, indent=2))
         return 0

@@ -11,9 +11,12 @@ from pathlib import Path
 from typing import Any
 
 from ..model.errors import RoughtracError
+from ..model.geometry import STANDARD_GRAVITY
 from ..model.iso8608 import CLASSES
 from ..model.limits import LIMITS
 from ..model.text_file import printable
+
+LEVER = LIMITS["lever arm"]  # a sensor's offset on the body: the imu's lever arm, the lidar's mount
 
 
 def _range(limit: str) -> tuple[float, float]:
@@ -149,12 +152,12 @@ PROFILE = {
 INERTIAL = {
     "use_imu": Spec(True, "take the ranger's own height from the imu topic when it is there (inertial profiling); "
                           "false = the ranger is fixed at a constant height, as on the thesis's rig"),
-    "imu_lever_x": Spec(0.0, "the ranger's position from the IMU along the body's x (forward) [m]", -100.0, 100.0),
-    "imu_lever_y": Spec(0.0, "the ranger's position from the IMU along the body's y (left) [m]", -100.0, 100.0),
-    "imu_lever_z": Spec(0.0, "the ranger's position from the IMU along the body's z (up) [m]", -100.0, 100.0),
+    "imu_lever_x": Spec(0.0, "the ranger's position from the IMU along the body's x (forward) [m]", LEVER.low, LEVER.high),
+    "imu_lever_y": Spec(0.0, "the ranger's position from the IMU along the body's y (left) [m]", LEVER.low, LEVER.high),
+    "imu_lever_z": Spec(0.0, "the ranger's position from the IMU along the body's z (up) [m]", LEVER.low, LEVER.high),
     "imu_cutoff_wavelength": Spec(0.0, "the longest road wavelength the inertial profile keeps: its high-pass cutoff [m]; "
                                        "0 = window_length", 0.0, 1e4),
-    "imu_accel_range": Spec(16.0 * 9.80665, "the IMU's measuring range: a reading at or beyond it on any axis is saturated [m/s^2]",
+    "imu_accel_range": Spec(16.0 * STANDARD_GRAVITY, "the IMU's measuring range: a reading at or beyond it on any axis is saturated [m/s^2]",
                             1.0, 1e4),
 }
 
@@ -174,9 +177,9 @@ VEHICLE = {
 # The road ahead from a lidar (graph/preview.py, model/preview.py).
 PREVIEW = {
     "use_points": Spec(True, "preview the road ahead from the points topic (sensor_msgs/PointCloud2) when it is there"),
-    "points_x": Spec(0.0, "the lidar's position on the base, forward [m] (its fixed sensor-to-base transform)", -100.0, 100.0),
-    "points_y": Spec(0.0, "the lidar's position on the base, left [m]", -100.0, 100.0),
-    "points_z": Spec(0.0, "the lidar's position on the base, up [m]", -100.0, 100.0),
+    "points_x": Spec(0.0, "the lidar's position on the base, forward [m] (its fixed sensor-to-base transform)", LEVER.low, LEVER.high),
+    "points_y": Spec(0.0, "the lidar's position on the base, left [m]", LEVER.low, LEVER.high),
+    "points_z": Spec(0.0, "the lidar's position on the base, up [m]", LEVER.low, LEVER.high),
     "points_roll": Spec(0.0, "the lidar's roll on the base [rad]", -math.pi, math.pi),
     "points_pitch": Spec(0.0, "the lidar's pitch on the base [rad]", -math.pi / 2, math.pi / 2),
     "points_yaw": Spec(0.0, "the lidar's yaw on the base [rad]", -math.pi, math.pi),

@@ -48,6 +48,10 @@ class Points:
 
 def decode_xyz(cloud: Cloud) -> Points:
     """The cloud's finite (x, y, z) [m], or FrameError naming what is wrong with its layout."""
+    names = [f[0] for f in cloud.fields]
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise FrameError(f"point cloud names field {', '.join(repeated)} more than once: which one is the return is unknown")
     named = {f[0]: f for f in cloud.fields}
     missing = [axis for axis in "xyz" if axis not in named]
     if missing:
@@ -56,7 +60,7 @@ def decode_xyz(cloud: Cloud) -> Points:
     if count > MAX_POINTS:
         raise FrameError(f"point cloud of {count} points is over {MAX_POINTS}")
     order = ">" if cloud.is_bigendian else "<"
-    formats, offsets = [], []
+    formats, offsets, sizes = [], [], []
     for axis in "xyz":
         _, offset, datatype, n = named[axis]
         if datatype not in (FLOAT32, FLOAT64) or n != 1:
@@ -64,7 +68,8 @@ def decode_xyz(cloud: Cloud) -> Points:
         size = 4 if datatype == FLOAT32 else 8
         if offset + size > cloud.point_step:
             raise FrameError(f"point cloud field {axis} at byte {offset} does not fit in point_step {cloud.point_step}")
-        formats.append(f"{order}f{size}")
+        formats.append(f"{order}u{size}")  # read as bits: a byte-swapped signalling NaN must not reach a float cast
+        sizes.append(size)
         offsets.append(offset)
     if cloud.row_step < cloud.width * cloud.point_step or len(cloud.data) < cloud.height * cloud.row_step:
         raise FrameError(f"point cloud data of {len(cloud.data)} bytes does not hold {cloud.height} rows of "
@@ -73,6 +78,11 @@ def decode_xyz(cloud: Cloud) -> Points:
     raw = np.frombuffer(cloud.data, dtype=np.uint8, count=cloud.height * cloud.row_step)
     rows = raw.reshape(cloud.height, cloud.row_step)[:, :cloud.width * cloud.point_step]
     structured = np.ascontiguousarray(rows).view(dtype).reshape(-1)
-    xyz = np.column_stack([structured["x"], structured["y"], structured["z"]]).astype(np.float64)
-    finite = np.isfinite(xyz).all(axis=1)
-    return Points(xyz[finite], int(count - np.count_nonzero(finite)))
+    columns, finite = [], np.ones(count, dtype=bool)
+    for axis, size in zip("xyz", sizes):
+        bits = structured[axis].astype(f"=u{size}")
+        exponent = np.uint32(0x7F800000) if size == 4 else np.uint64(0x7FF0000000000000)
+        finite &= (bits & exponent) != exponent  # all exponent bits set: NaN (no return) or inf
+        columns.append(bits)
+    kept = [c[finite].view(f"=f{size}").astype(np.float64) for c, size in zip(columns, sizes)]
+    return Points(np.column_stack(kept), int(count - np.count_nonzero(finite)))

@@ -21,13 +21,14 @@ from typing import Any
 import numpy as np
 
 from ..model.errors import RoughtracError
+from ..model.geometry import heading
 from ..model.preview import Mount, Placed, Pose, TrackMap
 from ..model.response import FrequencyBand
 from .chain import WheelChain
 from .factory import band_from
 from .frames import Frame
 from .points import Cloud, decode_xyz
-from .profile import iso_letter, measured_road_info, odom_speed, profile_frame
+from .profile import implausible, iso_letter, measured_road_info, odom_speed, profile_frame
 from .timing import Warn, frame_time
 
 PREFIX = "preview/"  # the preview's wheel chain: preview/traction/state, preview/traction/advice, …
@@ -102,6 +103,7 @@ class PreviewStage:
         self.without_pose = 0
         self.without_return = 0
         self.occluded = 0
+        self.implausible = 0  # stretches whose PSD is no road: never published
         self.expected: collections.deque[tuple[float, Frame]] = collections.deque(maxlen=200)  # (arrival [s], preview state)
         self.checks: list[PreviewCheck] = []
         self.unmatched = 0
@@ -135,9 +137,8 @@ class PreviewStage:
             return None
         t, pose, speed = self.pose
         ahead = speed * (stamp - t)
-        r = pose.orientation
-        heading = math.atan2(2 * (r[3] * r[2] + r[0] * r[1]), 1 - 2 * (r[1] ** 2 + r[2] ** 2))
-        moved = (pose.position[0] + ahead * math.cos(heading), pose.position[1] + ahead * math.sin(heading), pose.position[2])
+        yaw = heading(pose.orientation)
+        moved = (pose.position[0] + ahead * math.cos(yaw), pose.position[1] + ahead * math.sin(yaw), pose.position[2])
         return Pose(moved, pose.orientation, pose.odometer + ahead), speed
 
     def on_points(self, stamp: float, cloud: Cloud) -> list[Frame]:
@@ -177,6 +178,12 @@ class PreviewStage:
         sec = math.floor(arrival)
         frame = profile_frame(info, speed, self.config.band, (int(sec), int(round((arrival - sec) * 1e9)) % 1_000_000_000),
                               self.sequence, distance=end)
+        refused = implausible(frame, "preview PSD")
+        if refused is not None:
+            self.implausible += 1
+            if self.implausible == 1:
+                self.warn(f"points: the stretch ending at {end:.0f} m not previewed: {refused} (counted in /diagnostics)")
+            return []
         self.sequence += 1
         return [frame]
 
@@ -208,6 +215,7 @@ class PreviewStage:
             "clouds": self.clouds, "returns_used": self.placed.kept, "returns_out_of_range": self.placed.out_of_range,
             "returns_outside_track": self.placed.outside_band, "points_without_return": self.without_return,
             "clouds_without_pose": self.without_pose, "previews": self.sequence, "previews_occluded": self.occluded,
+            "previews_implausible": self.implausible,
             "previews_checked": len(self.checks), "previews_unchecked": self.unmatched,
         }
         if self.checks:

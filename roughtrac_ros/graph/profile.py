@@ -18,11 +18,12 @@ import numpy as np
 from ..model import iso8608
 from ..model.content_band import LEAKAGE_RATIO, NoContent, Spectrum, profile_spectrum
 from ..model.errors import RoughtracError, positive
-from ..model.inertial import InertialMount, InertialProfiler, Quaternion, unit_quaternion, vertical_acceleration
+from ..model.geometry import Quaternion, unit_quaternion
+from ..model.inertial import ImuCheck, InertialMount, InertialProfiler, vertical_acceleration
 from ..model.iri import IriSegment, IriStream
 from ..model.limits import LIMITS
 from ..model.octave import band_means, fixed_slope_level
-from ..model.plausible import plausible_range
+from ..model.plausible import check_height_spread, check_rms_height, plausible_range
 from ..model.profile import profile_rms, random_profile, sine_profile
 from ..model.profile_io import load_profile
 from ..model.psd import PowerLawFit
@@ -197,6 +198,16 @@ def profile_frame(info: RoadInfo, speed: float, band: FrequencyBand, stamp: tupl
     return table_frame("profile_psd", header, omega, psd_y1=psd)
 
 
+def implausible(frame: Frame, what: str) -> RoughtracError | None:
+    """Why a profile_psd-layout frame (the ranger's, inertial or not, or the lidar's preview) can be
+    no road, or None: the one gate before any of them is published (README: over 1 m RMS never is)."""
+    try:
+        check_rms_height(frame.rows, frame.column("psd_y1"), what)
+    except RoughtracError as exc:
+        return exc
+    return None
+
+
 def iso_letter(index: float) -> str:
     """Class letter of a header's iso_class index ('-' if not classified)."""
     i = int(index)
@@ -266,32 +277,36 @@ FIXED_MOUNT = ("fixed mount: no imu, so the ranger is taken to hang at a constan
 
 
 class ImuHealth:
-    """What the IMU has done: samples, their rate from their stamps, saturated and refused ones."""
+    """What the IMU has done: samples, saturated ones, when it was last heard, and its checks
+    (model/inertial.py ImuCheck: gravity, a moving accelerometer, its rate from distinct stamps)."""
 
-    RATE_SPAN = 100  # stamps over which the rate is measured
-
-    def __init__(self) -> None:
+    def __init__(self, min_rate: float) -> None:
         self.samples = 0
         self.saturated = 0
+        self.saturated_spells = 0  # runs of saturated samples: each restarts the filter
+        self.faults = 0  # times the IMU began to fail its checks
         self.last_seen: float | None = None  # receive time [s] of the newest sample
-        self.stamps: collections.deque[float] = collections.deque(maxlen=self.RATE_SPAN)
+        self.check = ImuCheck(min_rate)
 
-    def see(self, stamp: float, now: float) -> None:
-        """A sample stamped ``stamp`` [s] arrived at ``now`` [s]."""
+    def see(self, now: float) -> None:
+        """A sample arrived at ``now`` [s]."""
         self.samples += 1
         self.last_seen = now
-        self.stamps.append(stamp)
 
     @property
     def rate(self) -> float:
-        """Samples per second [Hz] over the recent stamps (0 before two)."""
-        if len(self.stamps) < 2 or self.stamps[-1] <= self.stamps[0]:
-            return 0.0
-        return (len(self.stamps) - 1) / (self.stamps[-1] - self.stamps[0])
+        """Samples per second [Hz] from the recent distinct stamps (0 before two)."""
+        return self.check.rate
 
     def stale(self, now: float, timeout: float) -> bool:
         """Whether no sample arrived in the last ``timeout`` [s] (or none ever)."""
         return self.last_seen is None or now - self.last_seen > timeout
+
+
+def imu_min_rate(values: dict[str, Any]) -> float:
+    """The lowest IMU rate [Hz] whose height follows the body: twice the band's top, the highest
+    frequency of the road the profile must hold once the body's motion is taken out."""
+    return 2.0 * float(values["band_high"])
 
 
 class ProfileStage:
@@ -306,9 +321,11 @@ class ProfileStage:
         self.gaps = ReadingGaps("range", warn)
         self.info: RoadInfo | None = None
         self.iri_history: collections.deque[IriSegment] = collections.deque(maxlen=100)
-        self.imu = ImuHealth()
+        self.imu = ImuHealth(imu_min_rate(config.values))
+        self.refused: collections.Counter[str] = collections.Counter()  # frames and IRI blocks the plausibility gate kept back
         self.mount_readings = collections.Counter[str]()  # ranger readings by how their height was taken
         self.mode = ""  # the newest reading's: inertial, fixed or settling
+        self.imu_fault = ""  # why the IMU was last not believed for a reading ('' if never)
         self.apply(config)
 
     def apply(self, config: ProfileConfig) -> None:
@@ -321,6 +338,7 @@ class ProfileStage:
             self.iri = IriStream(v["grid_dx"], v["iri_segment"])
         if old is None or old.mount != config.mount or old.values["stale_timeout"] != config.values["stale_timeout"]:
             self.inertial = InertialProfiler(config.mount, config.values["stale_timeout"])
+        self.imu.check.min_rate = imu_min_rate(config.values)
         self.config = config
         self.cursor = 0.0
 
@@ -330,18 +348,40 @@ class ProfileStage:
 
     def on_imu(self, stamp: float, force: tuple[float, float, float], orientation: Quaternion | None, now: float) -> None:
         """One IMU sample: stamp [s], specific force [m/s²] in its frame (REP 145: +g up at rest)
-        and its orientation (None when the IMU gives none), received at ``now`` [s]."""
+        and its orientation (None when the IMU gives none), received at ``now`` [s]. A saturated
+        sample is not integrated: the filter restarts after it (the window under way is lost, its
+        readings settle anew); an IMU failing its checks is not used until it passes them again."""
         if not all(math.isfinite(c) for c in force):
             raise RoughtracError(f"imu linear_acceleration {force!r} is not finite")
-        self.imu.see(stamp, now)
-        if max(abs(c) for c in force) >= self.config.values["imu_accel_range"]:
-            self.imu.saturated += 1
-            if self.imu.saturated == 1:
-                self.warn(f"imu: saturated at t = {stamp:.3f} s (|a| ≥ imu_accel_range "
-                          f"{self.config.values['imu_accel_range']:g} m/s²): the body's height is wrong while it lasts")
+        self.imu.see(now)
+        limit = self.config.values["imu_accel_range"]
+        saturated = max(abs(c) for c in force) >= limit
         q = None if orientation is None else unit_quaternion(orientation)
+        accel = 0.0 if saturated else vertical_acceleration(force, q)
+        was_faulty = bool(self.imu.check.fault)
+        if not self.imu.check.see(stamp, None if saturated else force, accel):
+            return  # a repeated stamp: no sample of the body
+        fault = self.imu.check.fault
+        if fault and not was_faulty:
+            self.imu.faults += 1
+            if math.log10(self.imu.faults).is_integer():  # an IMU on the edge of a check: a log, not a flood
+                self.warn(f"imu: not used from t = {stamp:.3f} s (fault {self.imu.faults}): {fault}; "
+                          "the profile takes the ranger on a fixed mount")
+        elif was_faulty and not fault and math.log10(self.imu.faults).is_integer():
+            self.warn(f"imu: passes its checks again at t = {stamp:.3f} s: its filter starts anew")
+        if saturated:
+            self.imu.saturated += 1
+            if self.inertial.heard is None or self.inertial.fresh(stamp):  # the filter was running: a new spell
+                self.imu.saturated_spells += 1
+                if math.log10(self.imu.saturated_spells).is_integer():  # the 1st, 10th, 100th …: a log, not a flood
+                    self.warn(f"imu: saturated at t = {stamp:.3f} s (|a| ≥ imu_accel_range {limit:g} m/s², spell "
+                              f"{self.imu.saturated_spells}): not integrated; its filter restarts and the profile window "
+                              "under way is dropped")
+        if saturated or fault:
+            self.inertial.drop(stamp)
+            return
         speed, _ = self.speed(now, stamp)
-        self.inertial.on_imu(stamp, vertical_acceleration(force, q), q, speed)
+        self.inertial.on_imu(stamp, accel, q, speed)
 
     @property
     def mount(self) -> str:
@@ -359,6 +399,8 @@ class ProfileStage:
                 out["mount_note"] = FIXED_MOUNT
             elif not self.config.values["use_imu"]:
                 out["mount_note"] = "fixed mount: use_imu is false, so the imu is not used"
+            elif self.imu_fault:
+                out["mount_note"] = f"{self.mount} mount: {self.imu_fault}, so the ranger was taken on a fixed mount"
             elif self.mount == "mixed":
                 out["mount_note"] = "mixed mount: the imu was stale for some readings, whose profile assumed a fixed mount"
             else:
@@ -366,15 +408,27 @@ class ProfileStage:
                                      "(are their stamps on one clock?)")
         if self.imu.samples:
             out |= {"imu_rate_hz": self.imu.rate, "imu_saturated": self.imu.saturated, "imu_restarts": self.inertial.restarts,
-                    "imu_cutoff_wavelength_m": self.config.mount.cutoff_wavelength}
+                    "imu_cutoff_wavelength_m": self.config.mount.cutoff_wavelength,
+                    "imu_repeated_stamps": self.imu.check.repeated, "imu_faults": self.imu.faults}
+            if self.imu_fault:
+                out["imu_fault"] = self.imu_fault
+        if self.refused:
+            out["implausible_refused"] = dict(self.refused)
         return out
 
     def _height(self, stamp: float, value: float) -> float | None:
         """The road's height [m] under a valid ranger reading, or None while the IMU's filter settles.
         A change between inertial and fixed heights starts a fresh profile: a window is one or the other."""
         use = self.config.values["use_imu"] and self.imu.samples > 0
-        if use and self.inertial.fresh(stamp):
-            mode = "inertial" if self.inertial.settled(stamp) else "settling"
+        fault = self.imu.check.fault if use and self.inertial.listening(stamp) else ""
+        if fault:
+            mode = "fixed"
+            self.imu_fault = fault  # the newest reason the IMU was not believed, for the summary's note
+        elif use and self.inertial.fresh(stamp):
+            judged = self.imu.check.judged()
+            mode = "inertial" if self.inertial.settled(stamp) and judged else "settling"
+        elif use and self.inertial.listening(stamp):
+            mode = "settling"  # the IMU is there, its filter restarting after a sample it dropped
         else:
             mode = "fixed"
             if use and self.mode == "inertial":
@@ -422,15 +476,20 @@ class ProfileStage:
             info = measured_road_info(window.heights, window.dx, self.config.fit_band, window.spacing)
             # The road's PSD in Ω does not depend on speed; the frame is evaluated at the speed now,
             # so a change of speed reaches η_n with the next window.
-            out.append(("profile_psd", self._frame(info, speed, when, window.travelled)))
-        for segment in (self.iri.add(self.stream.take_grid()) if ready else ()):
+            frame = self._frame(info, speed, when, window.travelled)
+            if frame is None:
+                self.stream.restart()  # its heights are no road: none of them reaches the IRI either
+                self.iri.reset()
+                return out
+            out.append(("profile_psd", frame))
+        for segment in (self._iri(self.stream.take_grid(), stamp) if ready else ()):
             self.iri_history.append(segment)
             header = new_header(stamp_sec=when[0], stamp_nanosec=when[1], sequence=self.iri_sequence, speed=speed)
             out.append(("iri", state_frame("iri", header, iri=segment.iri, start=segment.start, end=segment.end)))
             self.iri_sequence += 1
         return out
 
-    def on_tick(self, stamp: tuple[int, int], now: float) -> Frame:
+    def on_tick(self, stamp: tuple[int, int], now: float) -> Frame | None:
         """A timer tick of the synthetic or file source."""
         speed, _ = self.speed(now)
         cfg = self.config
@@ -448,8 +507,30 @@ class ProfileStage:
             info = measured_road_info(heights[idx], dx, cfg.fit_band)
         return self._frame(info, speed, stamp)
 
-    def _frame(self, info: RoadInfo, speed: float, stamp: tuple[int, int], distance: float = 0.0) -> Frame:
+    def _iri(self, heights: np.ndarray, stamp: float) -> list[IriSegment]:
+        """The IRI segments grid heights complete, unless the heights are no road (then the
+        segment under way is dropped, counted and said)."""
+        try:
+            check_height_spread(heights, "ranger profile heights")
+        except RoughtracError as exc:
+            self._refuse("iri", exc, stamp)
+            self.stream.restart()
+            self.iri.reset()
+            return []
+        return self.iri.add(heights)
+
+    def _refuse(self, what: str, exc: RoughtracError, stamp: float) -> None:
+        self.refused[what] += 1
+        if self.refused[what] == 1:
+            self.warn(f"{what} at t = {stamp:.3f} s not published: {exc} (counted in /diagnostics)")
+
+    def _frame(self, info: RoadInfo, speed: float, stamp: tuple[int, int], distance: float = 0.0) -> Frame | None:
+        """A profile frame, or None when it implies no road (README: over 1 m RMS is never published)."""
         frame = profile_frame(info, speed, self.config.band, stamp, self.sequence, distance)
+        refused = implausible(frame, "profile PSD")
+        if refused is not None:
+            self._refuse("profile_psd", refused, stamp[0] + stamp[1] * 1e-9)
+            return None
         self.info = info
         self.sequence += 1
         return frame

@@ -22,38 +22,20 @@ the IMU and the ranger may run at their own rates and stamps.
 from __future__ import annotations
 
 import bisect
+import collections
 import math
 from dataclasses import dataclass
 
 from .errors import RoughtracError, positive
+from .geometry import STANDARD_GRAVITY, Quaternion, world_z
+from .limits import LIMITS
 
-STANDARD_GRAVITY = 9.80665  # m/s²: what an IMU at rest reads along z up (a bias of it is filtered out)
 ZETA = 1.0 / math.sqrt(2.0)  # Butterworth damping of the high-pass
 SETTLE_TIME_CONSTANTS = 4.0  # the filter's start-up transient (the body's unknown initial speed) decays e⁻⁴ in this many 1/(ζω_c)
 MIN_CUTOFF_SPEED = 0.5  # m/s: a standing vehicle keeps the cutoff of this speed, so the filter never stops forgetting
 HISTORY = 64  # IMU states kept for rangers stamped between IMU samples
 SPEED_SMOOTHING = 2.0  # s: the cutoff follows the speed this slowly (a jump of ω_c under a filter's state is a step in its output)
 NO_ORIENTATION = -1.0  # orientation_covariance[0] of an IMU that gives no orientation (sensor_msgs/Imu)
-
-
-Quaternion = tuple[float, float, float, float]  # (x, y, z, w), as geometry_msgs/Quaternion
-
-
-def unit_quaternion(q: Quaternion) -> Quaternion | None:
-    """``q`` normalised, or None when it is no rotation (all zero, or not finite): an IMU that gives no orientation."""
-    norm = math.sqrt(sum(c * c for c in q))
-    if not math.isfinite(norm) or norm < 1e-6:
-        return None
-    return (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
-
-
-def world_z(q: Quaternion | None, v: tuple[float, float, float]) -> float:
-    """The world z (up) component of body vector ``v`` rotated by unit quaternion ``q`` (identity if None)."""
-    if q is None:
-        return v[2]
-    x, y, z, w = q
-    # The third row of the rotation matrix of q.
-    return 2.0 * (x * z - w * y) * v[0] + 2.0 * (y * z + w * x) * v[1] + (1.0 - 2.0 * (x * x + y * y)) * v[2]
 
 
 def vertical_acceleration(force: tuple[float, float, float], q: Quaternion | None) -> float:
@@ -143,8 +125,9 @@ class InertialMount:
 
     def __post_init__(self) -> None:
         positive("inertial cutoff wavelength", self.cutoff_wavelength, "m")
-        if not all(math.isfinite(c) and abs(c) <= 100.0 for c in self.lever_arm):
-            raise RoughtracError(f"imu lever arm must be three finite lengths within ±100 m, got {self.lever_arm!r}")
+        bound = LIMITS["lever arm"]
+        if not all(math.isfinite(c) and bound.low <= c <= bound.high for c in self.lever_arm):
+            raise RoughtracError(f"imu lever arm must be three finite lengths in {bound.describe()}, got {self.lever_arm!r}")
 
 
 class InertialProfiler:
@@ -156,6 +139,7 @@ class InertialProfiler:
         self.max_lag = float(positive("imu max lag", max_lag, "s"))
         self.direct = DirectHighPass()
         self.restarts = 0
+        self.heard: float | None = None  # stamp [s] of the newest sample, integrated or dropped
         self._clear()
 
     def _clear(self) -> None:
@@ -172,10 +156,23 @@ class InertialProfiler:
         self.restarts += 1
         self._clear()
 
+    def drop(self, t: float) -> None:
+        """A sample stamped ``t`` [s] that cannot be integrated (saturated, or an IMU that fails its
+        checks): the filter forgets its state and starts again at the next sample it is given."""
+        if self._t:
+            self.restart()
+        self.heard = t
+
+    def listening(self, t: float) -> bool:
+        """Whether the IMU was heard within max_lag of ``t`` [s], integrated or not: a filter
+        restarting after a dropped sample, not an IMU gone."""
+        return self.heard is not None and abs(t - self.heard) <= self.max_lag
+
     def on_imu(self, t: float, accel: float, rotation: Quaternion | None, speed: float) -> None:
         """One IMU sample: stamp [s], vertical acceleration [m/s²], orientation, speed [m/s]."""
         if not math.isfinite(accel):
             raise RoughtracError(f"imu vertical acceleration {accel!r} is not finite")
+        self.heard = t
         if self._t and (t <= self._t[-1] or t - self._t[-1] > self.max_lag):
             if t == self._t[-1]:
                 return  # a repeated stamp adds nothing
@@ -233,3 +230,83 @@ class InertialProfiler:
         lever = world_z(q, self.mount.lever_arm)
         d = lever - range_ * world_z(q, (0.0, 0.0, 1.0))  # the beam along the body's −z
         return self.body_height(t) + self.direct.add(t, d, self.cutoff)
+
+
+GRAVITY_SPAN = 2.0  # s of samples over which the IMU's mean vertical specific force must be g
+GRAVITY_TOLERANCE = 0.15 * STANDARD_GRAVITY  # m/s²: a body's bounce averages to far less over GRAVITY_SPAN; a 90° error is g
+CHECK_MIN_SPAN = 0.5  # s: an IMU heard for less is not yet judged (its filter settles longer anyway below 36 m/s)
+STUCK_SPAN = 1.0  # s: an accelerometer on a vehicle whose three axes repeat one value this long is stuck
+STUCK_SAMPLES = 20  # and over at least this many samples
+RATE_SPAN = 100  # distinct stamps over which the rate is measured
+
+
+class ImuCheck:
+    """Whether an IMU can be believed, from its own samples: its orientation and accelerometer must
+    agree on gravity (the mean of (R f)_z over GRAVITY_SPAN is g), its accelerometer must move, and
+    it must sample the body at least at ``min_rate`` [Hz], its rate from distinct stamps only."""
+
+    def __init__(self, min_rate: float) -> None:
+        self.min_rate = float(min_rate)
+        self.repeated = 0  # samples whose stamp repeated the one before: not samples of the body
+        self._reset()
+
+    def _reset(self) -> None:
+        self.stamps: collections.deque[float] = collections.deque(maxlen=RATE_SPAN)  # distinct, increasing
+        self._times: collections.deque[float] = collections.deque()
+        self._accel: collections.deque[float] = collections.deque()  # (R f)_z − g of each sample
+        self._last_force: tuple[float, float, float] | None = None
+        self._same_since = 0.0  # stamp from which the force has not changed
+        self._same = 0
+        self.fault = ""  # why the IMU cannot be believed now ('' when it can, or is not yet judged)
+
+    def see(self, t: float, force: tuple[float, float, float] | None, accel: float) -> bool:
+        """One sample stamped ``t`` [s]: its specific force [m/s²] (None when saturated: its stamp
+        counts, its value does not) and its vertical acceleration [m/s²]. False for a repeated stamp."""
+        if self.stamps and t == self.stamps[-1]:
+            self.repeated += 1
+            return False
+        if self.stamps and t < self.stamps[-1]:
+            self._reset()  # back in time: judged anew
+        self.stamps.append(t)
+        if force is not None:
+            self._times.append(t)
+            self._accel.append(accel)
+            while self._times[0] < t - GRAVITY_SPAN:
+                self._times.popleft()
+                self._accel.popleft()
+            if force == self._last_force:
+                self._same += 1
+            else:
+                self._last_force, self._same_since, self._same = force, t, 1
+        self.fault = self._judge()
+        return True
+
+    @property
+    def rate(self) -> float:
+        """Samples per second [Hz]: the inverse of the median spacing of the recent distinct stamps
+        (0 before two), so a gap or jitter does not move it."""
+        if len(self.stamps) < 2:
+            return 0.0
+        spacing = sorted(b - a for a, b in zip(list(self.stamps), list(self.stamps)[1:]))
+        return 1.0 / spacing[len(spacing) // 2]
+
+    def judged(self) -> bool:
+        """Whether samples over CHECK_MIN_SPAN came to judge the IMU by."""
+        return len(self._times) >= 3 and self._times[-1] - self._times[0] >= CHECK_MIN_SPAN
+
+    def _judge(self) -> str:
+        if self._same >= STUCK_SAMPLES and self.stamps[-1] - self._same_since >= STUCK_SPAN:
+            f = self._last_force or (0.0, 0.0, 0.0)
+            what = "dead (it reads zero)" if not any(f) else f"stuck at ({f[0]:g}, {f[1]:g}, {f[2]:g}) m/s²"
+            return f"the imu's accelerometer is {what} over {self._same} samples"
+        if self.judged():
+            mean = sum(self._accel) / len(self._accel)
+            if not abs(mean) <= GRAVITY_TOLERANCE:
+                return (f"the imu contradicts itself: with its orientation its accelerometer puts "
+                        f"{(mean + STANDARD_GRAVITY) / STANDARD_GRAVITY:.2f} g up over {self._times[-1] - self._times[0]:.1f} s, "
+                        "not the 1 g of gravity")
+        if len(self.stamps) >= 3 and self.rate < self.min_rate:
+            repeats = f" ({self.repeated} repeated stamps not counted)" if self.repeated else ""
+            return (f"the imu samples at {self.rate:.3g} Hz{repeats}, below the {self.min_rate:g} Hz (twice band_high) "
+                    "its height needs to follow the body")
+        return ""

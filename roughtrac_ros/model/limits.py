@@ -35,6 +35,8 @@ class Limit:
 LIMITS: dict[str, Limit] = {
     "inflation pressure": Limit(1e3, 2e6, "Pa"),
     "speed": Limit(0.01, 100.0, "m/s"),
+    # A sensor's offset on the body (the ranger from the IMU, the lidar on the base): a vehicle's length, with margin.
+    "lever arm": Limit(-100.0, 100.0, "m"),
     # Beyond 0.9 the wheel spins almost in place: ω = V/(r_r(1 − s)) diverges at s = 1 and no law
     # of the thesis was measured or computed there (tests 0-60 %, program G.3 2-65 %).
     "slip": Limit(0.0, 0.9, "1"),

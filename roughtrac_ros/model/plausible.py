@@ -12,6 +12,8 @@ The bounds are wide on purpose; the validity verdict judges what is merely outsi
   traction T/r;
 * a measured slip below −1 is a ground speed more than twice the wheel's rim speed: the odometry
   and the wheel speed cannot both be right;
+* a profile's heights whose RMS about their mean is over ``MAX_RMS_HEIGHT`` are the same
+  metres of relief, found before any PSD is taken of them (an IRI segment has none);
 * a ranger reading beyond ``MAX_RANGE`` is no ground under a vehicle, whatever limits the
   message itself claims.
 """
@@ -39,6 +41,17 @@ def check_rms_height(axis: np.ndarray, psd: np.ndarray, what: str) -> None:
         rms = math.sqrt(variance) if variance >= 0.0 else float("nan")
         raise RoughtracError(f"{what} implies an RMS height of {rms:.3g} m over its band, over the "
                              f"{MAX_RMS_HEIGHT:g} m of any road: a damaged or hostile frame")
+
+
+def check_height_spread(heights: np.ndarray, what: str) -> None:
+    """Refuse profile heights [m] whose RMS about their mean is over MAX_RMS_HEIGHT (or not finite)."""
+    if heights.size < 2:
+        return
+    with np.errstate(all="ignore"):  # a glitch's 1e100 squared is inf, and refused below as such
+        spread = float(np.std(heights))
+    if not spread <= MAX_RMS_HEIGHT:
+        raise RoughtracError(f"{what} vary by an RMS of {spread:.3g} m, over the {MAX_RMS_HEIGHT:g} m of any road: "
+                             "a damaged or hostile input")
 
 
 def check_efficiency(eta: float, eta_n: float, what: str) -> None:

@@ -20,7 +20,7 @@ from .errors import RoughtracError
 from .limits import check
 from .tyre_laws import Law, LinearLaw, LogLaw
 
-GRAVITY = 9.81  # m/s², the thesis's program value (G.3 line 390)
+GRAVITY = 9.81  # m/s², the thesis's program value (G.3 line 390), kept to reproduce it; sensors read model/geometry.py STANDARD_GRAVITY
 
 
 THESIS_STIFFNESS = LinearLaw(30000.0, 0.773)  # eq. 6.2, N/m with P in Pa

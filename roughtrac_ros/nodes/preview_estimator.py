@@ -46,15 +46,36 @@ class PreviewEstimatorLogic(NodeLogic[PreviewChain, PreviewConfig]):
     def make_stage(self, config: PreviewConfig) -> PreviewChain:
         return PreviewChain(config, self.get_logger().warn)
 
+    _points_sub: Any = None
+    _interfaces = False  # between create_interfaces and _release
+
     def create_interfaces(self) -> None:
         self.clouds_in = RateMeter()
         self.pubs = {t: self.publisher(Float64MultiArray, t) for t in CHAIN_TOPICS}
         self.eta_pub = self.publisher(Float64, PREFIX + "traction/eta_n")
-        self.subscription(PointCloud2, "points", self._on_points, SENSOR_QOS)
+        self._points_sub, self._interfaces = None, True
+        self._follow_use_points()
         self.subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
         self.subscription(JointState, "joint_states", self._on_joints, SENSOR_QOS)
         self.subscription(FluidPressure, "tyre_pressure", self._on_pressure, SENSOR_QOS)
         self.subscription(Float64MultiArray, "traction/state", self._on_actual, frames=True)
+
+    def reconfigured(self, old: dict[str, Any]) -> None:
+        if old.get("use_points") != self.p["use_points"] and self._interfaces:
+            self._follow_use_points()
+
+    def _follow_use_points(self) -> None:
+        """Subscribe to ``points`` only while use_points is true: a lidar that is not used is not
+        even received (the offline replay ignores it the same way)."""
+        if self.p["use_points"] and self._points_sub is None:
+            self._points_sub = self.subscription(PointCloud2, "points", self._on_points, SENSOR_QOS)
+        elif not self.p["use_points"] and self._points_sub is not None:
+            self.drop(self._points_sub)
+            self._points_sub = None
+
+    def _release(self) -> None:
+        super()._release()
+        self._points_sub, self._interfaces = None, False
 
     def _on_points(self, msg: PointCloud2) -> None:
         self.clouds_in.tick()
@@ -85,7 +106,11 @@ class PreviewEstimatorLogic(NodeLogic[PreviewChain, PreviewConfig]):
 
     def diagnostic_values(self) -> tuple[Any, str, dict[str, Any]]:
         stage = self.stage.stage
-        values = stage.values() | {"cloud_rate_hz": self.clouds_in.rate}
+        values = stage.values() | {"cloud_rate_hz": self.clouds_in.rate, "use_points": self.p["use_points"]}
+        if not self.p["use_points"]:
+            return OK, "use_points is false: the lidar is ignored", values
+        if stage.implausible:
+            return WARN, f"{stage.implausible} stretch(es) whose PSD is no road: not previewed", values
         if not stage.clouds:
             return OK, "waiting for points", values
         if stage.without_pose:

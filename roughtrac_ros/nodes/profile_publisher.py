@@ -139,9 +139,15 @@ class ProfilePublisherLogic(NodeLogic[ProfileStage, ProfileConfig]):
                        "road_n": stage.info.n, "gd_n0_m3": stage.info.gd_n0}
             message = f"road class {iso_letter(stage.info.iso_class)}"
         if self.p["source"] == "range":
-            message += "; " + ("inertial mount" if stage.imu.samples and self.p["use_imu"] else "fixed mount (no imu)")
+            message += "; " + ("inertial mount" if stage.imu.samples and self.p["use_imu"] and not stage.imu.check.fault
+                               else "fixed mount (imu not believed)" if stage.imu.samples and self.p["use_imu"] else "fixed mount (no imu)")
         if self.p["source"] == "range" and stage.imu.saturated:
-            level, message = WARN, f"imu saturated {stage.imu.saturated} time(s): the ranger's height is wrong while it lasts"
+            level, message = WARN, (f"imu saturated {stage.imu.saturated} time(s): not integrated, its filter restarted "
+                                    f"{stage.inertial.restarts} time(s)")
+        if stage.refused:
+            level, message = WARN, f"implausible output not published: {dict(stage.refused)}"
+        if self.p["source"] == "range" and self.p["use_imu"] and stage.imu.check.fault:
+            level, message = WARN, f"fixed mount: {stage.imu.check.fault}"
         if self.p["source"] == "range" and values.get("imu_stale") and self.p["use_imu"]:
             level, message = WARN, "imu stale: the profile assumes a fixed mount until it returns"
         if speed_source == "stale":
