@@ -337,7 +337,7 @@ def test_a_glitch_reaches_no_output(tmp_path, capsys, value, count):
     from roughtrac_ros.graph import frames as frames_
 
     def edit(k, time_ns, msg):
-        if 5200 <= k < 5200 + count:  # 26 s into the run, the first IRI segment done
+        if 1000 <= k < 1000 + count:  # 5 s into the run, inside what would be its first IRI segment
             msg.linear_acceleration.z = value
         return [(time_ns, msg)]
 
@@ -349,7 +349,7 @@ def test_a_glitch_reaches_no_output(tmp_path, capsys, value, count):
     summary = json.loads(got.out)
     for where, number in _numbers(summary):
         if not where.endswith(THROUGHPUT):
-            assert math.isfinite(number) and abs(number) < 1e6, (where, number)
+            assert math.isfinite(number) and abs(number) < 1e12, (where, number)  # stamps are 1.7e9 s; the glitch 1e97
     assert all(0.0 < s["iri"] < 30.0 for s in summary["iri_segments"])  # the road's own: 8 m/km (README)
     assert summary["road_class"] == "C" and 0.0 < summary["eta_n_min"] <= summary["eta_n_max"] < 1.0
     m = summary["mount"]
@@ -439,3 +439,58 @@ def test_the_imu_rate_counts_distinct_stamps_and_ignores_a_gap():
             check.see(t, (0.001 * t, 0.0, 9.8 + 0.01 * math.sin(t * 50)), 0.0)
     assert check.rate == pytest.approx(200.0, rel=1e-9) and check.repeated == 2 * len(stamps)
     assert check.fault == ""
+
+
+def test_the_live_profile_publisher_publishes_no_glitch():
+    """Over DDS: a ranger at 250 Hz and an IMU at 200 Hz on a still body, two IMU samples of 1e100
+    m/s² mid-run: no roughness/profile_psd over 1 m RMS and no IRI of the glitch reach the topics;
+    /diagnostics counts the saturated samples and the filter's restart (WARN)."""
+    ros_helpers = pytest.importorskip("ros_helpers")
+    from sensor_msgs.msg import Imu, Range
+    from std_msgs.msg import Float64MultiArray
+
+    from roughtrac_ros.graph import frames as frames_
+    from roughtrac_ros.nodes.common import FRAME_QOS
+    from roughtrac_ros.nodes.profile_publisher import ProfilePublisher
+
+    graph = ros_helpers.Graph()
+    try:
+        node = graph.add(ProfilePublisher, source="range", speed=5.0, window_length=5.0, iri_segment=11.0)
+        probe = ros_helpers.Probe(graph.context)
+        graph.nodes.append(probe)
+        graph.executor.add_node(probe)
+        for name in ("roughness/profile_psd", "roughness/iri"):
+            probe.listen(Float64MultiArray, name, FRAME_QOS)
+        range_pub, imu_pub = probe.publisher(Range, "range", 100), probe.publisher(Imu, "imu", 100)
+        assert graph.spin_until(lambda: range_pub.get_subscription_count() > 0 and imu_pub.get_subscription_count() > 0, 5.0)
+        rng = np.random.default_rng(4)
+        t0 = 2000.0
+
+        def stamped(msg, when):
+            msg.header.stamp.sec, msg.header.stamp.nanosec = int(when), int(round((when % 1) * 1e9))
+            return msg
+
+        events = sorted([(k / 250.0, "range") for k in range(250 * 8)] + [(k / 200.0, "imu") for k in range(200 * 8)])
+        for i, (t, kind) in enumerate(events):
+            if kind == "imu":
+                msg = Imu()
+                msg.orientation_covariance[0] = -1.0
+                msg.linear_acceleration.x, msg.linear_acceleration.y = rng.normal(0.0, 0.02, 2)
+                msg.linear_acceleration.z = 1e100 if 4.0 <= t < 4.01 else 9.80665 + rng.normal(0.0, 0.02)
+                imu_pub.publish(stamped(msg, t0 + t))
+            else:
+                msg = Range(radiation_type=Range.INFRARED, min_range=0.05, max_range=2.0,
+                            range=float(0.5 + 0.01 * math.sin(2 * math.pi * 5.0 * t / 1.3) + rng.normal(0, 0.001)))
+                range_pub.publish(stamped(msg, t0 + t))
+            if i % 40 == 0:
+                graph.drain(80)
+        graph.spin_for(1.0)
+        profiles = [frames_.decode(m, "profile_psd") for m in probe.received["roughness/profile_psd"]]
+        iri = [frames_.decode(m, "iri").field("iri") for m in probe.received["roughness/iri"]]
+        assert len(profiles) >= 8 and all(_frame_rms(f) < 1.0 for f in profiles), [_frame_rms(f) for f in profiles]
+        assert iri and all(0.0 < v < 100.0 for v in iri), iri
+        _, _, values = node.diagnostic_values()
+        # best effort: a loaded machine may drop a sample, never a glitch into the profile
+        assert values["imu_saturated"] in (1, 2) and values["imu_restarts"] == 1 and values["mount"] == "inertial"
+    finally:
+        graph.close()

@@ -327,7 +327,7 @@ def test_the_profile_publisher_takes_an_imu_and_reports_its_health(graph):
         if kind == "imu":
             msg = Imu()
             msg.orientation_covariance[0] = -1.0  # no orientation: the IMU is taken as level
-            msg.linear_acceleration.z = 9.80665
+            msg.linear_acceleration.z = 9.80665 + rng.normal(0.0, 0.02)  # a real accelerometer's noise: a stuck one is not used
             imu_pub.publish(stamped(msg, t0 + t))
         else:
             msg = Range(radiation_type=Range.INFRARED, min_range=0.05, max_range=2.0, range=float(0.5 + rng.normal(0, 0.003)))

@@ -71,6 +71,29 @@ def test_a_cloud_the_decoder_cannot_read_is_one_clear_error():
         decode_xyz(Cloud((("x", 0, 2, 1),) + good.fields[1:], 1, 4, good.point_step, good.row_step, False, good.data))
     with pytest.raises(FrameError, match="does not hold 1 rows of 4 points"):
         decode_xyz(Cloud(good.fields, 1, 4, good.point_step, good.row_step, False, good.data[:-1]))
+    with pytest.raises(FrameError, match=r"^point cloud names field z more than once: which one is the return is unknown$"):
+        decode_xyz(Cloud(good.fields + (("z", 0, FLOAT32, 1),), 1, 4, good.point_step, good.row_step, False, good.data))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.binary(min_size=12 * 16, max_size=12 * 16), st.booleans(), st.sampled_from([FLOAT32, FLOAT64]))
+def test_any_bytes_decode_without_a_numpy_warning_into_their_finite_values(data, big, kind):
+    """Any bit pattern, either byte order (a wrong is_bigendian swaps every float, and a swapped
+    NaN can be signalling): no RuntimeWarning, and the finite points are struct's reading of them."""
+    import struct
+    import warnings
+
+    size = 4 if kind == FLOAT32 else 8
+    step = 3 * size
+    n = len(data) // step
+    cloud = Cloud((("x", 0, kind, 1), ("y", size, kind, 1), ("z", 2 * size, kind, 1)), 1, n, step, n * step, big, data)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = decode_xyz(cloud)
+    fmt = (">" if big else "<") + ("fff" if kind == FLOAT32 else "ddd")
+    want = [p for p in (struct.unpack_from(fmt, data, k * step) for k in range(n)) if all(math.isfinite(c) for c in p)]
+    assert got.without_return == n - len(want)
+    assert np.array_equal(got.xyz, np.array(want, dtype=float).reshape(-1, 3))
 
 
 def test_returns_land_on_the_track_at_their_road_distance_whatever_the_pose_and_mount():
@@ -116,6 +139,75 @@ def test_range_gating_the_band_and_a_hole_are_counted():
     assert placed.out_of_range == int(np.count_nonzero(np.hypot(s, 1.0) < 1.0)) and placed.outside_band == 1
     heights, empty, longest = track.profile(2.0, 20.0, 1.0)
     assert heights is None and longest == pytest.approx(3.0, abs=0.1)  # occluded: no preview
+
+
+def test_the_range_gate_counts_and_excludes_returns_outside_it():
+    """Returns nearer than points_min_range (the vehicle itself) and farther than points_max_range
+    are counted and reach no bin, whatever their height; those inside are kept."""
+    track = TrackMap(0.05, 0.0, 0.25)
+    mount = Mount((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    inside = np.column_stack([np.linspace(3.0, 30.0, 900), np.zeros(900), np.full(900, -1.0)])  # 3.2..30 m away
+    near = np.column_stack([np.linspace(0.2, 1.2, 50), np.zeros(50), np.full(50, 0.5)])  # 0.54..1.3 m: under 1.5 m
+    far = np.column_stack([np.linspace(41.0, 60.0, 70), np.zeros(70), np.full(70, 5.0)])  # beyond 40 m
+    gate = (1.5, 40.0)
+    placed = track.place(np.vstack([near, inside, far]), mount, Pose((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), 0.0), gate)
+    assert np.all(np.linalg.norm(near, axis=1) < gate[0]) and np.all(np.linalg.norm(far, axis=1) > gate[1])
+    assert placed.out_of_range == 120 and placed.kept == 900 and placed.outside_band == 0
+    assert int(track.counts.sum()) == 900
+    heights, empty, _ = track.profile(3.0, 30.0, 0.2)
+    assert heights is not None and np.allclose(heights, 0.0)  # every kept return is the road at z 0; none at 1.5 m or 6 m
+
+
+def _swapped_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """A wrong order, Rx(roll) Ry(pitch) Rz(yaw): the mistake the mount's test must catch."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_euler("XYZ", [roll, pitch, yaw]).as_matrix()
+
+
+def _mount_error(mount_rotation: tuple[float, float, float]) -> float:
+    """The largest distance [m] between where TrackMap puts a lidar's returns and where an
+    independent rotation (scipy's, extrinsic x then y then z as REP 103's fixed roll, pitch, yaw)
+    says they are: known road points seen through the mount, placed back by the code."""
+    from scipy.spatial.transform import Rotation
+
+    mount = Mount((1.0, 0.2, 1.8), mount_rotation)
+    r = Rotation.from_euler("xyz", mount_rotation)  # extrinsic: roll about x, then pitch about y, then yaw about z
+    s = np.linspace(4.0, 20.0, 400)
+    road = np.column_stack([s, 0.05 * np.sin(s), 0.02 * np.sin(2.0 * s)])  # base frame, on the track
+    sensor = r.inv().apply(road - np.array(mount.translation))
+    track = TrackMap(0.05, 0.0, 0.25)
+    placed = track.place(sensor, mount, Pose((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), 0.0), (0.5, 100.0))
+    if placed.kept < 350:
+        return math.inf
+    heights, _, _ = track.profile(4.5, 19.5, 1.0)
+    if heights is None:
+        return math.inf
+    centres = 4.5 + (np.arange(heights.size) + 0.5) * 0.05
+    return float(np.max(np.abs(heights - 0.02 * np.sin(2.0 * centres))))
+
+
+def test_the_lidar_mount_rotation_is_rep103_roll_pitch_yaw_by_an_independent_reference(monkeypatch):
+    """rpy_matrix against hand-worked rotations of known points and scipy's Rotation; the mount's
+    placement against scipy's; and a swapped order (Rx Ry Rz) fails that same check."""
+    from scipy.spatial.transform import Rotation
+
+    from roughtrac_ros.model import preview
+
+    half = math.pi / 2
+    # Hand-worked: roll 90° takes y to z; pitch 90° takes z to x; yaw 90° takes x to y.
+    assert rpy_matrix(half, 0.0, 0.0) @ np.array([0.0, 1.0, 0.0]) == pytest.approx([0.0, 0.0, 1.0], abs=1e-15)
+    assert rpy_matrix(0.0, half, 0.0) @ np.array([0.0, 0.0, 1.0]) == pytest.approx([1.0, 0.0, 0.0], abs=1e-15)
+    assert rpy_matrix(0.0, 0.0, half) @ np.array([1.0, 0.0, 0.0]) == pytest.approx([0.0, 1.0, 0.0], abs=1e-15)
+    # Roll first, then yaw (fixed axes): y goes to z under the roll, and the yaw leaves z where it is;
+    # yaw first would take y to −x, and the roll would leave it there.
+    assert rpy_matrix(half, 0.0, half) @ np.array([0.0, 1.0, 0.0]) == pytest.approx([0.0, 0.0, 1.0], abs=1e-15)
+    for angles in [(0.05, 0.3, -0.1), (-0.4, 0.2, 1.1), (1.0, -0.7, 2.5)]:
+        assert np.allclose(rpy_matrix(*angles), Rotation.from_euler("xyz", angles).as_matrix(), atol=1e-14)
+    mounts = [(0.0, 0.15, 0.0), (0.05, 0.3, -0.1), (-0.04, 0.25, 0.08)]
+    assert max(_mount_error(m) for m in mounts) < 2e-3  # the bins' 5 cm of road slope, no more
+    monkeypatch.setattr(preview, "rpy_matrix", _swapped_rpy)
+    assert max(_mount_error(m) for m in mounts) > 1e-2  # the wrong order misplaces the returns
 
 
 def test_a_cloud_without_odometry_is_counted_and_said():
@@ -271,3 +363,108 @@ def test_the_report_and_the_replay_line_show_the_preview_against_the_drive_over(
     assert main(["report", str(BAGS / LIDAR_RUN.name), "-o", str(out), *args]) == 0
     page = out.read_text()
     assert 'data-plot="preview"' in page and "7 previews, 2 driven over" in page
+
+
+def _hostile(case: str, cloud: Cloud, rng: np.random.Generator) -> Cloud:
+    """The sample's cloud as a broken driver sends it."""
+    from dataclasses import replace
+
+    if case == "is_bigendian false":
+        return replace(cloud, is_bigendian=not cloud.is_bigendian)
+    if case == "z twice":
+        return replace(cloud, fields=cloud.fields + (("z", cloud.fields[0][1], FLOAT32, 1),))
+    floats = np.frombuffer(bytes(cloud.data), dtype="<f4").copy().reshape(cloud.height * cloud.width, -1)
+    low = rng.random(floats.shape[0]) < 0.01  # 1 % of the returns 50 m low (multipath through a puddle)
+    floats[low, 2] -= 50.0
+    return replace(cloud, data=floats.tobytes())
+
+
+HOSTILE = ("is_bigendian false", "z twice", "returns 50 m low")
+
+
+def _rms(frame) -> float:
+    psd = frame.column("psd_y1")
+    return float(np.sqrt(np.sum(0.5 * (psd[1:] + psd[:-1]) * np.diff(frame.rows))))
+
+
+@pytest.mark.parametrize("case", HOSTILE)
+def test_a_broken_lidar_reaches_no_preview(case):
+    """The replay's chain over the sample bag with each cloud broken: no roughness/preview_psd over
+    the 1 m RMS of any road is published (today's 2.4–3.9 m frames), and each refusal is counted;
+    a cloud naming z twice is refused whole, as one bad message."""
+    from roughtrac_ros.bag.io import INPUT_TYPES, BagReader
+    from roughtrac_ros.bag.replay import Chain
+
+    rng = np.random.default_rng(5)
+    chain = Chain(defaults() | MOUNTED)
+    previews = []
+    with BagReader(BAGS / LIDAR_RUN.name, {t: INPUT_TYPES[t] for t in Chain.TOPICS}) as bag:
+        for topic, _, time_ns, msg in bag.decoded():
+            if topic == "points":
+                msg.cloud = _hostile(case, msg.cloud, rng)
+            previews += [f for t, f in chain.feed(topic, msg, time_ns * 1e-9) if t == "roughness/preview_psd"]
+    assert all(_rms(f) <= 1.0 for f in previews), [round(_rms(f), 2) for f in previews]
+    values = chain.preview.stage.values()
+    if case == "z twice":
+        assert chain.rejected["points"] == 80 and values["clouds"] == 0
+    else:
+        assert values["previews_implausible"] >= 3 and values["previews"] == len(previews)
+
+
+def test_the_live_node_ignores_the_lidar_when_told_and_publishes_no_broken_preview():
+    """Two preview_estimators over DDS fed the sample bag: one with use_points:=false receives no
+    cloud and publishes no preview (it previewed all 7 before); one fed the clouds with a false
+    is_bigendian publishes no frame over 1 m RMS, and says so in /diagnostics (WARN)."""
+    ros_helpers = pytest.importorskip("ros_helpers")
+    from nav_msgs.msg import Odometry
+    from rclpy.parameter import Parameter
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import PointCloud2
+    from std_msgs.msg import Float64MultiArray
+
+    from roughtrac_ros.bag.io import BagReader
+    from roughtrac_ros.graph import frames
+    from roughtrac_ros.nodes.common import FRAME_QOS, WARN
+    from roughtrac_ros.nodes.preview_estimator import PreviewEstimator
+
+    graph = ros_helpers.Graph()
+    try:
+        nodes = {}
+        for ns, use in (("off", False), ("broken", True)):
+            params = [Parameter(k, value=v) for k, v in (MOUNTED | {"use_points": use}).items()]
+            nodes[ns] = PreviewEstimator(context=graph.context, parameter_overrides=params, namespace=ns)
+            graph.nodes.append(nodes[ns])
+            graph.executor.add_node(nodes[ns])
+        probe = ros_helpers.Probe(graph.context)
+        graph.nodes.append(probe)
+        graph.executor.add_node(probe)
+        pubs = {}
+        for ns in nodes:
+            probe.listen(Float64MultiArray, f"/{ns}/roughness/preview_psd", FRAME_QOS)
+            pubs[ns] = {"points": probe.publisher(PointCloud2, f"/{ns}/points", 50), "odom": probe.publisher(Odometry, f"/{ns}/odom", 50)}
+        assert graph.spin_until(lambda: pubs["broken"]["points"].get_subscription_count() > 0
+                                and all(p["odom"].get_subscription_count() > 0 for p in pubs.values()), 5.0)
+        graph.spin_for(0.3)
+        assert pubs["off"]["points"].get_subscription_count() == 0  # not even subscribed
+        with BagReader(BAGS / LIDAR_RUN.name, {"points": None, "odom": None}) as bag:
+            for con, _, raw in bag.raw():
+                key = con.topic.lstrip("/")
+                for ns in nodes:
+                    msg = deserialize_message(bytes(raw), PointCloud2 if key == "points" else Odometry)
+                    if key == "points" and ns == "broken":
+                        msg.is_bigendian = not msg.is_bigendian
+                    pubs[ns][key].publish(msg)
+                graph.drain(8)
+        graph.spin_until(lambda: nodes["broken"].stage.stage.clouds == 80, 10.0)  # best effort: a loaded machine may drop some
+        graph.spin_for(0.5)
+        broken = [frames.decode(m, "profile_psd") for m in probe.received["/broken/roughness/preview_psd"]]
+        assert all(_rms(f) <= 1.0 for f in broken), [round(_rms(f), 2) for f in broken]
+        level, message, values = nodes["broken"].diagnostic_values()
+        assert values["previews_implausible"] >= 1 and level == WARN and "no road" in message
+        assert probe.received["/off/roughness/preview_psd"] == [] and nodes["off"].stage.stage.clouds == 0
+        level, message, values = nodes["off"].diagnostic_values()
+        assert message == "use_points is false: the lidar is ignored" and values["use_points"] is False
+        nodes["off"].set_parameters([Parameter("use_points", value=True)])  # at run time: the lidar is taken again
+        assert graph.spin_until(lambda: pubs["off"]["points"].get_subscription_count() > 0, 5.0)
+    finally:
+        graph.close()
