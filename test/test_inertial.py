@@ -327,6 +327,7 @@ def _frame_rms(frame) -> float:
 THROUGHPUT = (".wall_seconds", ".real_time_factor", ".messages_per_second", ".messages")
 
 
+@needs("rosbags")
 @pytest.mark.parametrize("value,count", [(1e100, 2), (100.0 * 9.80665, 3)], ids=["1e100 twice", "a 100 g shock"])
 def test_a_glitch_reaches_no_output(tmp_path, capsys, value, count):
     """Saturated IMU samples (two of 1e100 m/s², or a 100 g shock of 15 ms) mid-run are not
@@ -404,6 +405,7 @@ def fixed_body_run():
     return replay_offline(BAGS / "body_classC_5mps", None, defaults() | {"use_imu": False}, progress=False)
 
 
+@needs("rosbags")
 @pytest.mark.parametrize("case", IMU_FAULTS, ids=list(IMU_FAULTS))
 def test_an_imu_that_contradicts_itself_is_not_believed(tmp_path, capsys, case, fixed_body_run):
     """An IMU whose orientation puts gravity sideways, one too slow for the band, a dead or stuck

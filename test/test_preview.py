@@ -387,6 +387,7 @@ def _rms(frame) -> float:
     return float(np.sqrt(np.sum(0.5 * (psd[1:] + psd[:-1]) * np.diff(frame.rows))))
 
 
+@needs("rosbags")
 @pytest.mark.parametrize("case", HOSTILE)
 def test_a_broken_lidar_reaches_no_preview(case):
     """The replay's chain over the sample bag with each cloud broken: no roughness/preview_psd over
@@ -411,6 +412,7 @@ def test_a_broken_lidar_reaches_no_preview(case):
         assert values["previews_implausible"] >= 3 and values["previews"] == len(previews)
 
 
+@needs("rosbags")
 def test_the_live_node_ignores_the_lidar_when_told_and_publishes_no_broken_preview():
     """Two preview_estimators over DDS fed the sample bag: one with use_points:=false receives no
     cloud and publishes no preview (it previewed all 7 before); one fed the clouds with a false
