@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 from ..model.errors import RoughtracError
-from ..model.limits import LIMITS
 from ..model.quarter_car import LOAD_TOLERANCE, QuarterCar, Seat
 from ..model.text_file import printable, read_yaml
 from ..model.tyre import GRAVITY
