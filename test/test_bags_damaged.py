@@ -424,15 +424,16 @@ def imu_glitched(tmp_path: Path, accel_z: float) -> Path:
     return tmp_path / "imu_glitched"
 
 
-def test_windows_refused_for_the_imus_readings_name_the_imu_not_the_ranger(tmp_path, capsys):
-    """The ranger's 7500 readings were fine and 23 windows completed; the imu's accelerations
-    made every window's heights absurd. The error said the range readings did not cover a window."""
+def test_windows_lost_to_the_imus_readings_name_the_imu_not_the_ranger(tmp_path, capsys):
+    """The ranger's 7500 readings were fine; every imu sample read 1e100 m/s², so each is saturated
+    and restarts the inertial profile (none is integrated), and no window completes. The error
+    said the range readings did not cover a window."""
     bag = imu_glitched(tmp_path, 1e100)
     assert main(["replay", str(bag), "--no-output"]) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert "range readings do not cover" not in err and "no profile window completed" not in err, err
-    assert "no traction estimate" in err and "profile windows completed and each was refused" in err, err
-    assert "came from the ranger's 7500 readings on the imu (inertial mount)" in err and "check the imu topic" in err, err
+    assert "range readings" not in err and "no traction estimate" in err, err
+    assert "no profile window completed on the imu" in err and "samples were saturated" in err, err
+    assert "check the imu topic" in err and "use_imu false" in err, err
 
 
 def test_the_no_window_reason_names_the_sensor_at_fault():
@@ -447,6 +448,9 @@ def test_the_no_window_reason_names_the_sensor_at_fault():
     assert imu.startswith("3 profile windows completed") and "1000 readings on the imu" in imu and "12 samples saturated, 2 dropped" in imu
     ranger = _why_no_window(Counter({"profile_psd": 3}), fixed, 20.0, "its range readings")
     assert "imu" not in ranger and "the ranger's heights are no road's" in ranger
+    broken = _why_no_window(Counter(), [{"readings_inertial": 0, "readings_settling": 40, "imu_saturated": 7}], 20.0,
+                            "its range readings")
+    assert "range readings" not in broken and "7 of its samples were saturated" in broken
     short = _why_no_window(Counter(), fixed, 20.0, "its range readings")
     assert short.startswith("its range readings do not cover one window_length (20 m)")
     assert "front_left" in _why_no_window(Counter({"front_left/response_psd": 4}), inertial, 20.0, "its rangers' readings")

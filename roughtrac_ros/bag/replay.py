@@ -356,12 +356,13 @@ def _drive(bag: str | Path, topics: dict[str, str | None], required: list[str], 
 def _why_no_window(rejected: Counter[str], mounts: list[dict[str, Any]], window_length: float, ranger: str) -> str:
     """Why no profile window became an estimate, naming the sensor at fault: the ranger when its
     windows never completed, the imu when they did but each was refused and its readings made the
-    heights (an inertial mount), the stage and its input otherwise."""
+    heights (an inertial mount) or its saturated samples kept any from completing, the stage and
+    its input otherwise."""
     refused = sum(n for k, n in rejected.items() if k.rsplit("/", 1)[-1] == "profile_psd")
     imu_dropped = rejected.get("imu", 0)
     on_imu = sum(m.get("readings_inertial", 0) + m.get("readings_settling", 0) for m in mounts)
+    saturated = sum(m.get("imu_saturated", 0) for m in mounts)
     if refused and on_imu:
-        saturated = sum(m.get("imu_saturated", 0) for m in mounts)
         return (f"{refused} profile windows completed and each was refused by the enveloping filter; their heights came "
                 f"from the ranger's {on_imu} readings on the imu (inertial mount), so the imu's accelerations made them: "
                 f"check the imu topic ({saturated} samples saturated, {imu_dropped} dropped), or set use_imu false")
@@ -371,6 +372,10 @@ def _why_no_window(rejected: Counter[str], mounts: list[dict[str, Any]], window_
     stages = {k: n for k, n in rejected.items() if k.rsplit("/", 1)[-1] in ("response_psd", "advice")}
     if stages:
         return f"profile windows completed but the stages after them refused each ({stages} dropped)"
+    if saturated:  # a saturated sample restarts the inertial profile, so the windows it broke never completed
+        return (f"no profile window completed on the imu: {saturated} of its samples were saturated (at or beyond "
+                f"imu_accel_range) and each restarted the inertial profile, so the ranger's readings never filled one "
+                f"window_length ({window_length:g} m): check the imu topic ({imu_dropped} dropped), or set use_imu false")
     return (f"{ranger} do not cover one window_length ({window_length:g} m) of travel, or were all rejected "
             f"({dict(rejected) or 'none'} dropped)")
 
