@@ -140,8 +140,13 @@ async def _foxglove_session(port: int, want: set[str], count: int, timeout: floa
         return info, channels, got
 
 
-@needs("rclpy", "websockets")
-def test_foxglove_clients_see_the_advertised_schemas_and_the_published_states():
+@needs("rclpy", "websockets", "foxglove")
+def test_foxglove_clients_see_the_advertised_schemas_and_every_published_state():
+    """Every state published after the client's subscriptions are in place arrives, in order, with
+    its values and stamp: the channels are advertised when the view subscribes to their topics, not
+    at their first message (which no client could then have subscribed to, and so lost)."""
+    import threading
+
     from std_msgs.msg import Float64MultiArray
 
     from roughtrac_ros.nodes.codec import encode
@@ -157,28 +162,26 @@ def test_foxglove_clients_see_the_advertised_schemas_and_the_published_states():
         pubs = {t: probe.publisher(Float64MultiArray, t, FRAME_QOS) for t in ("traction/state", "front_left/traction/state")}
         assert graph.spin_until(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()), 10.0)
         states = [_state(0.70 + 0.01 * k, stamp=(1000 + k, 500)) for k in range(6)]
+        wheel = states[::2]
         result: dict = {}
 
         async def client() -> None:
             try:
-                result["session"] = await _foxglove_session(node.foxglove.port, {"/traction/state", "/front_left/traction/state"}, 6)
+                result["session"] = await _foxglove_session(node.foxglove.port, {"/traction/state", "/front_left/traction/state"},
+                                                            len(states) + len(wheel), timeout=60.0)
             except BaseException as exc:  # said by the assertion below, not lost in the thread
                 result["error"] = repr(exc)
 
-        import threading
-
         thread = threading.Thread(target=lambda: asyncio.run(client()))
         thread.start()
-        graph.spin_for(1.0)  # the client connects; the channels exist once a first message made them
+        # Both channels exist before any message: the client subscribes, and the server says so.
+        assert graph.spin_until(lambda: node.foxglove.subscriptions.count >= 2, 20.0), result
         for k, state in enumerate(states):
             pubs["traction/state"].publish(encode(state))
             if k % 2 == 0:
                 pubs["front_left/traction/state"].publish(encode(state))
-            graph.spin_for(0.3)
-        deadline = 0
-        while thread.is_alive() and deadline < 100:
-            graph.spin_for(0.1)
-            deadline += 1
+            graph.spin_for(0.05)
+        assert graph.spin_until(lambda: not thread.is_alive(), 60.0)
         thread.join(5.0)
         assert "session" in result, result
         info, channels, got = result["session"]
@@ -186,16 +189,228 @@ def test_foxglove_clients_see_the_advertised_schemas_and_the_published_states():
         by_topic = {ch["topic"]: ch for ch in channels.values()}
         ch = by_topic["/traction/state"]
         assert ch["encoding"] == "json" and json.loads(ch["schema"]) == schema("traction_state")
-        assert "/front_left/traction/state" in by_topic  # a wheel's own channel
-        single = [(t, m) for topic, t, m in got if topic == "/traction/state"]
-        assert single, got
-        sent = {(s.header.stamp_sec, s.header.stamp_nanosec): s for s in states}
-        for log_time, msg in single:
-            s = sent[(msg["stamp"]["sec"], msg["stamp"]["nsec"])]
-            assert log_time == int(s.header.stamp_sec) * 10**9 + int(s.header.stamp_nanosec)  # the frame's own stamp
-            assert msg["eta_n"] == s.field("eta_n") and conforms(msg, schema("traction_state"))
+        assert "/diagnostics" in by_topic and json.loads(by_topic["/diagnostics"]["schema"]) == DIAGNOSTICS_SCHEMA
+        for topic, sent in (("/traction/state", states), ("/front_left/traction/state", wheel)):
+            arrived = [(t, m) for name, t, m in got if name == topic]
+            assert len(arrived) == len(sent), (topic, [m["stamp"] for _, m in arrived])  # all of them: the first too
+            for (log_time, msg), s in zip(arrived, sent):  # in order, each the state sent
+                assert msg["stamp"] == {"sec": s.header.stamp_sec, "nsec": s.header.stamp_nanosec}
+                assert log_time == int(s.header.stamp_sec) * 10**9 + int(s.header.stamp_nanosec)  # the frame's own stamp
+                assert msg["eta_n"] == s.field("eta_n") and conforms(msg, schema("traction_state"))
         assert conforms({"stamp": {"sec": 1, "nsec": 2}, "status": []}, DIAGNOSTICS_SCHEMA)
     finally:
+        graph.close()
+
+
+# ------------------------------------------------------------------------------- hostile viewers (127.0.0.1 only)
+def _threads(pid: int) -> int:
+    from pathlib import Path
+
+    return int(next(line.split()[1] for line in Path(f"/proc/{pid}/status").read_text().splitlines()
+                    if line.startswith("Threads:")))
+
+
+def _rss_mb() -> float:
+    from pathlib import Path
+
+    return int(next(line.split()[1] for line in Path("/proc/self/status").read_text().splitlines()
+                    if line.startswith("VmRSS:"))) / 1024.0
+
+
+def _half_open(port: int, count: int) -> list:
+    """``count`` connections to the page that each send half a request and then say nothing."""
+    import socket
+
+    socks = []
+    for _ in range(count):
+        s = socket.create_connection(("127.0.0.1", port), timeout=5.0)
+        s.sendall(b"GET /state.json HTTP/1.1\r\nHost: cab\r\n")  # no blank line: the request never ends
+        socks.append(s)
+    return socks
+
+
+def _get(port: int, request: bytes = b"GET /state.json HTTP/1.1\r\nHost: cab\r\n\r\n") -> tuple[int, bytes]:
+    """(status, body) of one request to the page, or (0, b"") when it is not answered."""
+    import socket
+
+    try:
+        with socket.create_connection(("127.0.0.1", port), timeout=5.0) as s:
+            s.sendall(request)
+            data = b""
+            while chunk := s.recv(1 << 16):
+                data += chunk
+    except OSError:
+        return 0, b""
+    head, _, body = data.partition(b"\r\n\r\n")
+    return (int(head.split()[1]) if head.startswith(b"HTTP/1.") else 0), body
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.mark.slow
+@needs("rclpy", "foxglove")
+def test_half_open_page_connections_cost_no_thread_and_the_graph_keeps_publishing():
+    """300 connections that never finish their request, then all closed at once, against ``roughtrac
+    run --view``: the graph's η_n keeps arriving (counted, not timed), the process gains no thread
+    per connection, and the page answers again afterwards."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from std_msgs.msg import Float64MultiArray
+
+    from roughtrac_ros.nodes.common import FRAME_QOS
+
+    root = Path(__file__).resolve().parents[1]
+    http = _free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "roughtrac_ros.cli", "run", "--quiet", "--view", "--port", "0",
+                             "--http-port", str(http), "--ros-args", "-p", "road_class:=D", "-p", "publish_rate:=20.0"],
+                            env=os.environ | {"PYTHONPATH": str(root)}, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    graph = ros_helpers.Graph()
+    socks: list = []
+    try:
+        probe = ros_helpers.Probe(graph.context)
+        graph.nodes.append(probe)
+        graph.executor.add_node(probe)
+        states: list[float] = []
+        probe.create_subscription(Float64MultiArray, "traction/state", lambda m: states.append(time.monotonic()), FRAME_QOS)
+        assert graph.spin_until(lambda: len(states) >= 5, 60.0), "no traction/state"
+        assert graph.spin_until(lambda: _get(http)[0] == 200, 30.0), "the page never answered"
+        threads = _threads(proc.pid)
+        socks = _half_open(http, 300)
+        start = len(states)
+        most = threads
+        for _ in range(30):  # 3 s with every connection open
+            graph.spin_for(0.1)
+            most = max(most, _threads(proc.pid))
+        during = len(states) - start
+        for s in socks:
+            s.close()
+        socks = []
+        start = len(states)
+        graph.spin_for(3.0)
+        after = len(states) - start
+        assert graph.spin_until(lambda: _get(http)[0] == 200, 15.0), "the page did not answer again"
+        status, body = _get(http)
+        assert status == 200 and json.loads(body)["states"] > 0
+        assert most <= threads + 2, (threads, most)  # no thread per connection
+        assert during >= 10 and after >= 10, (during, after)  # of ~60 each at 20/s: the graph did not wait
+    finally:
+        for s in socks:
+            s.close()
+        graph.close()
+        proc.send_signal(signal.SIGINT)
+        try:
+            out, _ = proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+    assert proc.returncode == 0, out
+    assert "Traceback" not in out, out
+
+
+def _view_graph():
+    from roughtrac_ros.nodes.view import View
+
+    graph = ros_helpers.Graph()
+    node = graph.add(View, view_port=0, view_http_port=0)
+    return graph, node
+
+
+@needs("rclpy", "foxglove")
+def test_a_page_client_that_leaves_early_is_no_traceback(capfd):
+    """Clients that send their request and hang up at once (a reset) are normal: the view logs no
+    traceback and no warning for them, and the next client is answered."""
+    import socket
+    import struct
+
+    graph, node = _view_graph()
+    try:
+        for k in range(3000):  # a long plot: the answer is larger than a socket takes at once
+            node.stage.cab.on_frame("traction/state", _state(0.7 + k * 1e-5, stamp=(100 + k, 0)), 1e9)
+        graph.spin_for(1.5)
+        port = node.cab_server.port
+        for _ in range(20):
+            s = socket.create_connection(("127.0.0.1", port), timeout=5.0)
+            s.sendall(b"GET /state.json HTTP/1.1\r\nHost: cab\r\n\r\n")
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))  # close with a reset
+            s.close()
+        graph.spin_for(1.0)
+        status, body = _get(port)
+        assert status == 200 and json.loads(body)["states"] == 3000
+    finally:
+        graph.close()
+    err = capfd.readouterr().err
+    assert "Traceback" not in err and "Error" not in err, err
+
+
+@needs("rclpy", "foxglove")
+def test_the_page_refuses_a_request_larger_than_its_limit_and_anything_but_get():
+    graph, node = _view_graph()
+    try:
+        graph.spin_for(0.3)
+        port = node.cab_server.port
+        status, _ = _get(port, b"GET /state.json HTTP/1.1\r\nHost: cab\r\nX-Pad: " + b"a" * 16384 + b"\r\n\r\n")
+        assert status == 431
+        assert _get(port, b"POST /state.json HTTP/1.1\r\nHost: cab\r\nContent-Length: 5\r\n\r\nhello")[0] == 405
+        assert _get(port, b"GET /nothing HTTP/1.1\r\n\r\n")[0] == 404
+        status, body = _get(port, b"GET / HTTP/1.1\r\n\r\n")
+        assert status == 200 and b"<html" in body.lower()
+        assert json.loads(_get(port)[1])["banner"] == "waiting for traction states"
+    finally:
+        graph.close()
+
+
+@needs("rclpy", "websockets", "foxglove")
+def test_a_foxglove_client_that_never_reads_holds_a_bounded_backlog():
+    """A subscribed client that stops reading: 1500 messages of 100 kB are logged while it holds on.
+    The server keeps at most a few dozen of them for it (foxglove-sdk's default kept 1024: 100 MB)."""
+    import threading
+
+    graph, node = _view_graph()
+    pad = {"pad": "x" * 100_000}
+    node.foxglove.log("/bulk", {"type": "object"}, pad, 1)
+    held = threading.Event()
+    done = threading.Event()
+
+    async def client() -> None:
+        async with websockets.connect(f"ws://127.0.0.1:{node.foxglove.port}", subprotocols=["foxglove.sdk.v1"],
+                                      max_queue=1, max_size=2**24) as ws:
+            while True:
+                op = json.loads(await ws.recv())
+                if op["op"] == "advertise" and any(c["topic"] == "/bulk" for c in op["channels"]):
+                    ids = [c["id"] for c in op["channels"] if c["topic"] == "/bulk"]
+                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": ids[0]}]}))
+                    break
+            ws.transport.pause_reading()  # from now on it reads nothing
+            held.set()
+            while not done.is_set():
+                await asyncio.sleep(0.05)
+
+    thread = threading.Thread(target=lambda: asyncio.run(client()), daemon=True)
+    thread.start()
+    try:
+        assert held.wait(20.0)
+        assert graph.spin_until(lambda: node.foxglove.subscriptions.count == 1, 20.0)
+        before = _rss_mb()
+        for k in range(1500):
+            node.foxglove.log("/bulk", {"type": "object"}, pad, 2 + k)
+        graph.spin_for(1.0)
+        grown = _rss_mb() - before
+        assert grown < 40.0, f"{grown:.0f} MB held for one client that does not read"
+    finally:
+        done.set()
+        thread.join(10.0)
         graph.close()
 
 

@@ -11,6 +11,7 @@ as words, and a PSD's ``frequency`` and ``density`` arrays with their units.
 from __future__ import annotations
 
 import collections
+import json
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -203,8 +204,13 @@ class CabView:
         """Why the model does not hold (the estimator's /diagnostics message), '' when it does."""
         self.reasons = reasons
 
-    def snapshot(self, now: float) -> dict[str, Any]:
-        """What the page shows at ``now``."""
+    def history_points(self) -> list[list[float]]:
+        """The plot's points: [stamp − newest stamp [s], η_n] over the last HISTORY_SECONDS."""
+        newest = self.history[-1][0] if self.history else math.nan
+        return [[round(t - newest, 3), round(e, 5)] for t, e in self.history if t >= newest - HISTORY_SECONDS]
+
+    def snapshot(self, now: float, history: bool = True) -> dict[str, Any]:
+        """What the page shows at ``now`` (``history``: with the plot's points)."""
         if self.vehicle is not None:
             eta, verdict, stamp, received = self.vehicle
         elif self.wheels:
@@ -213,7 +219,6 @@ class CabView:
         else:
             eta, verdict, stamp, received = math.nan, "", math.nan, -math.inf
         age = now - received
-        newest = self.history[-1][0] if self.history else math.nan
         banner = ""
         if not math.isfinite(age) or age > self.stale_after:
             banner = ("waiting for traction states" if not self.states else
@@ -225,8 +230,30 @@ class CabView:
             "road_class": self.road_class, "iri": self.iri, "advice": advice_words(self.advice, self.pressure),
             "wheels": [{"name": n, "eta_n": _clean(w.eta_n), "verdict": w.verdict} for n, w in sorted(self.wheels.items()) if n],
             "banner": banner, "states": self.states,
-            "history": [[round(t - newest, 3), round(e, 5)] for t, e in self.history if t >= newest - HISTORY_SECONDS],
-        }
+        } | ({"history": self.history_points()} if history else {})
+
+
+class StateJson:
+    """The cab page's state.json as bytes, rendered from a CabView by its owner's thread and handed
+    to the page's server whole (a new bytes object each time: the server never sees one half made).
+    The plot's points are most of the cost (20 000 of them take ~0.1 s), so they are redone at most
+    every ``history_period`` seconds and only when a state came; the rest at every render."""
+
+    def __init__(self, history_period: float = 1.0) -> None:
+        self.history_period = history_period
+        self._history = b"[]"
+        self._history_at = -math.inf
+        self._history_states = -1
+        self.data = self.render(CabView(), 0.0)
+
+    def render(self, cab: CabView, now: float) -> bytes:
+        """state.json for ``cab`` at ``now`` [s, the cab's clock]; kept as ``data``."""
+        if cab.states != self._history_states and now - self._history_at >= self.history_period:
+            self._history = json.dumps(cab.history_points()).encode()
+            self._history_at, self._history_states = now, cab.states
+        head = json.dumps(cab.snapshot(now, history=False)).encode()
+        self.data = head[:-1] + b', "history": ' + self._history + b"}"
+        return self.data
 
 
 def diagnostics_message(stamp: tuple[int, int], statuses: list[tuple[str, int, str, dict[str, str]]]) -> dict[str, Any]:

@@ -204,6 +204,7 @@ def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool 
     init_context(["roughtrac"] + ros_args)
     executor = PoolExecutor(num_threads=2)  # one per core: more threads only contend for the GIL
     nodes: list[Node] = []
+    viewer = None
     try:
         if vehicle is not None:
             nodes = vehicle_nodes(vehicle, managed)
@@ -216,7 +217,9 @@ def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool 
         elif monitor:
             nodes.append(TractionMonitor(sys.stdout, period))
         if view is not None:
-            nodes.append(_view_node(view))
+            from .view import ViewThread
+
+            viewer = ViewThread(_view_node(view))  # never on the graph's executor: a viewer must not stall it
         for node in nodes:
             executor.add_node(node)
         spin_until_stopped(executor, duration)
@@ -225,6 +228,8 @@ def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool 
         return 2
     finally:
         watchdog = teardown_watchdog()
+        if viewer is not None:
+            viewer.close()
         # Detach the nodes before the executor stops, so no pending callback meets a destroyed node.
         for node in nodes:
             executor.remove_node(node)

@@ -21,25 +21,32 @@ from collections.abc import Callable
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
+from rclpy.executors import ExternalShutdownException, ShutdownException
+from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from ..graph import frames, view
-from ..graph.view import CabView
+from ..graph.view import CabView, StateJson
 from ..live_view import CabServer, FoxgloveChannels
 from .common import DIAGNOSTICS_QOS, OK, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode, spin_main
+from .executor import LeanExecutor
 from .params import COMMON, VIEW
 
 FLOAT_ARRAY = "std_msgs/msg/Float64MultiArray"
 DISCOVERY_PERIOD = 1.0  # s between looks for new frame topics
+RENDER_PERIOD = 0.1  # s between renders of the cab page's state (it polls at 2 Hz)
 
 
 class ViewStage:
-    """The cab page's state and the checks each estimator's /diagnostics gives (no ROS)."""
+    """The cab page's state and the checks each estimator's /diagnostics gives (no ROS). Only the
+    view's own thread touches it; the page's server reads ``page.data``, an immutable bytes object."""
 
     def __init__(self, values: dict[str, Any]) -> None:
         self.cab = CabView(stale_after=values["view_stale_after"])
         self.checks: dict[str, dict[str, str]] = {}  # namespace → the verdict's checks
-        self.lock = threading.Lock()
+        self.page = StateJson()
 
     def apply(self, values: dict[str, Any]) -> None:
         """Adopt new parameters (the servers' ports are read at start)."""
@@ -64,12 +71,15 @@ class ViewLogic(NodeLogic[ViewStage, dict[str, Any]]):
         self.psd_sent: dict[str, float] = {}  # topic → when its last PSD went out [s, monotonic]
         self.psd_skipped = 0
         self.foxglove = FoxgloveChannels(self.p["view_bind"], self.p["view_port"])
-        self.cab_server = CabServer(self.p["view_bind"], self.p["view_http_port"], self._snapshot)
+        self.foxglove.open("/diagnostics", view.DIAGNOSTICS_SCHEMA)
+        self.cab_server = CabServer(self.p["view_bind"], self.p["view_http_port"], self._page)
         self.get_logger().info(f"Foxglove on ws://{self.p['view_bind']}:{self.foxglove.port}, "
                                f"the cab page on http://{self.p['view_bind']}:{self.cab_server.port}/")
         self.subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, DIAGNOSTICS_QOS)
         self._discover()
         self.timer(DISCOVERY_PERIOD, self._discover, "topic discovery")
+        # Wall time: a replay's paused clock must still turn the page stale.
+        self.timer(RENDER_PERIOD, self._render, "cab page", clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _release(self) -> None:
         super()._release()
@@ -78,9 +88,13 @@ class ViewLogic(NodeLogic[ViewStage, dict[str, Any]]):
                 getattr(self, server).close()
                 setattr(self, server, None)
 
-    def _snapshot(self) -> dict[str, Any]:
-        with self.stage.lock:
-            return self.stage.cab.snapshot(time.monotonic())
+    def _page(self) -> bytes:
+        """The newest state.json (the page server's thread; one attribute read, no lock)."""
+        stage = self._stage
+        return stage.page.data if stage is not None else b"{}"
+
+    def _render(self) -> None:
+        self.stage.page.render(self.stage.cab, time.monotonic())
 
     def _discover(self) -> None:
         """Subscribe to each frame topic under this namespace not yet taken."""
@@ -92,6 +106,8 @@ class ViewLogic(NodeLogic[ViewStage, dict[str, Any]]):
             if layout is None:
                 continue
             self.subscribed.add(name)
+            if self.foxglove is not None:
+                self.foxglove.open_frame(name)  # advertised now: a client's first message is the topic's next
             self.subscription(Float64MultiArray, name, self._taker(name, layout))
 
     def _taker(self, topic: str, layout: str) -> Callable[[Float64MultiArray], None]:
@@ -114,8 +130,7 @@ class ViewLogic(NodeLogic[ViewStage, dict[str, Any]]):
         stamp = int(frame.header.stamp_sec) * 1_000_000_000 + int(frame.header.stamp_nanosec)
         if self.foxglove is not None:
             self.foxglove.log_frame(topic, frame, stamp, self.stage.checks.get(owner))
-        with self.stage.lock:
-            self.stage.cab.on_frame(relative, frame, time.monotonic())  # wall time: a replay's paused clock is still stale
+        self.stage.cab.on_frame(relative, frame, time.monotonic())  # wall time: a replay's paused clock is still stale
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         statuses = []
@@ -127,9 +142,8 @@ class ViewLogic(NodeLogic[ViewStage, dict[str, Any]]):
             if node.endswith("/efficiency_estimator"):
                 owner = node.removesuffix("/efficiency_estimator").strip("/")
                 self.stage.checks[owner] = {k: v for k, v in values.items() if k.startswith("check_")}
-                with self.stage.lock:
-                    if owner in ("", *self.stage.cab.wheels):
-                        self.stage.cab.on_reasons(s.message if level >= 2 else "")
+                if owner in ("", *self.stage.cab.wheels):
+                    self.stage.cab.on_reasons(s.message if level >= 2 else "")
         stamp = (int(msg.header.stamp.sec), int(msg.header.stamp.nanosec))
         if self.foxglove is not None:
             self.foxglove.log("/diagnostics", view.DIAGNOSTICS_SCHEMA, view.diagnostics_message(stamp, statuses),
@@ -139,8 +153,38 @@ class ViewLogic(NodeLogic[ViewStage, dict[str, Any]]):
         values = {"topics": len(self.subscribed), "messages_in": self.messages_in.count, "message_rate_hz": self.messages_in.rate,
                   "psd_frames_not_sent": self.psd_skipped,
                   "foxglove_port": self.foxglove.port if self.foxglove is not None else 0,
+                  "foxglove_subscriptions": self.foxglove.subscriptions.count if self.foxglove is not None else 0,
                   "cab_port": self.cab_server.port if self.cab_server is not None else 0}
+        if self.cab_server is not None:
+            counts = self.cab_server.counts
+            values |= {"cab_served": counts.served, "cab_refused": counts.refused, "cab_dropped": counts.dropped,
+                       "cab_too_large": counts.too_large}
         return OK, f"serving {len(self.subscribed)} topic(s)", values
+
+
+class ViewThread:
+    """A view node on an executor and a thread of its own, beside a graph: the graph's executor
+    never runs a view callback, so a viewer can slow the view, never the graph."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.executor = LeanExecutor()
+        self.executor.add_node(node)
+        self.thread = threading.Thread(target=self._spin, name="roughtrac-view", daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except (ExternalShutdownException, ShutdownException):
+            pass  # the process is stopping
+
+    def close(self, timeout: float = 2.0) -> None:
+        """Stop spinning and destroy the node (before rclpy shuts down)."""
+        self.executor.remove_node(self.node)
+        self.executor.shutdown(timeout_sec=timeout)
+        self.thread.join(timeout)
+        self.node.destroy_node()
 
 
 class View(ViewLogic, RoughtracNode):
