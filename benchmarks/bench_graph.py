@@ -11,6 +11,9 @@ baseline measured in the same run on this machine (``make bench-graph``).
 * CPU of profile_publisher (source ``range``) under 1 kHz ``range`` + 50 Hz ``odom`` and
   ``joint_states``, against a bare rclpy subscriber taking the same messages.
 * RSS of the composed graph.
+* ``--hostile-view`` (alone): η_n's rate, the view's RSS and threads, and whether the cab page
+  answers, before, during and after 2000 half-open page connections and 150 Foxglove clients that
+  never read (127.0.0.1 only, held 10 s).
 """
 
 from __future__ import annotations
@@ -242,6 +245,138 @@ def view_cost(seconds: float = 10.0) -> tuple[float, float, int, int]:
     return used[0], used[1], client.messages, client.pages
 
 
+HOSTILE_HTTP = 2000  # half-open connections to the cab page (issue 26: they stalled η_n for 11 s)
+HOSTILE_FOXGLOVE = 150  # Foxglove clients that subscribe to everything and never read (they took 1.1 GB)
+HOSTILE_RATE = 20.0  # states/s in the hostile-view run
+HOSTILE_PHASE = 10.0  # s of each phase: baseline, under attack, after
+
+
+def hostile_clients(ws_port: int, http_port: int, seconds: float) -> None:
+    """(Run in a process of its own.) Open HOSTILE_HTTP half-open connections to the cab page and
+    HOSTILE_FOXGLOVE Foxglove clients that subscribe to every channel and then read nothing, hold
+    them ``seconds``, close them all at once, and print what was opened as JSON."""
+    import asyncio
+    import json
+    import socket
+
+    import websockets
+
+    opened = {"http": 0, "http_refused": 0, "foxglove": 0, "foxglove_refused": 0}
+    socks = []
+    for _ in range(HOSTILE_HTTP):
+        try:
+            s = socket.create_connection(("127.0.0.1", http_port), timeout=2.0)
+            s.sendall(b"GET /state.json HTTP/1.1\r\nHost: cab\r\n")  # the request never ends
+            socks.append(s)
+            opened["http"] += 1
+        except OSError:
+            opened["http_refused"] += 1
+
+    async def foxglove() -> list:
+        async def one():
+            try:
+                ws = await websockets.connect(f"ws://127.0.0.1:{ws_port}", subprotocols=["foxglove.sdk.v1"], max_queue=1,
+                                              open_timeout=5.0)
+                raw = await asyncio.wait_for(ws.recv(), 5.0)
+                while isinstance(raw, str) and json.loads(raw)["op"] != "advertise":
+                    raw = await asyncio.wait_for(ws.recv(), 5.0)
+                subs = [{"id": c["id"], "channelId": c["id"]} for c in json.loads(raw)["channels"]]
+                await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                ws.transport.pause_reading()  # and never reads again
+                opened["foxglove"] += 1
+                return ws
+            except (OSError, asyncio.TimeoutError, websockets.WebSocketException):
+                opened["foxglove_refused"] += 1
+                return None
+
+        clients = await asyncio.gather(*(one() for _ in range(HOSTILE_FOXGLOVE)))
+        await asyncio.sleep(seconds)
+        for ws in clients:
+            if ws is not None:
+                ws.transport.abort()
+        return clients
+
+    asyncio.run(foxglove())
+    for s in socks:
+        s.close()
+    print(json.dumps(opened), flush=True)
+
+
+def threads_of(pid: int) -> int:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("Threads:"):
+            return int(line.split()[1])
+    return 0
+
+
+def page_answers(port: int) -> bool:
+    import urllib.request
+
+    try:
+        return urllib.request.urlopen(f"http://127.0.0.1:{port}/state.json", timeout=1.0).status == 200
+    except OSError:
+        return False
+
+
+def hostile_phase(sink: Sink, pid: int, http_port: int, seconds: float, attack: subprocess.Popen | None = None) -> dict[str, float]:
+    """η_n's rate and longest gap, the view's RSS and threads, and how often the page answered, over
+    ``seconds`` (and for as long as ``attack`` runs)."""
+    sink.latency, sink.sequence, sink.arrival = [], [], []
+    rss, threads, answered, asked, first_answer = [], [], 0, 0, float("nan")
+    start = time.monotonic()
+    while time.monotonic() - start < seconds or attack is not None and attack.poll() is None:
+        sink.run(0.5, record=True)
+        rss.append(rss_mb(pid))
+        threads.append(threads_of(pid))
+        asked += 1
+        if page_answers(http_port):
+            answered += 1
+            if first_answer != first_answer:
+                first_answer = time.monotonic() - start
+    arrival = np.asarray(sink.arrival)
+    seq = np.asarray(sink.sequence)
+    return {"rate": len(arrival) / (time.monotonic() - start), "lost": int(seq.max() - seq.min() + 1 - np.unique(seq).size) if seq.size else 0, "gap": float(np.diff(arrival).max()) if arrival.size > 1 else float("inf"),
+            "rss_max": max(rss), "rss_end": rss[-1], "threads": max(threads), "page": answered / asked, "first_page": first_answer}
+
+
+def hostile_view() -> None:
+    """``--hostile-view``: the composed graph with its view at HOSTILE_RATE states/s, before, during
+    and after HOSTILE_HTTP half-open page connections and HOSTILE_FOXGLOVE non-reading Foxglove clients."""
+    import json
+
+    ws, http = free_port(), free_port()
+    proc = spawn([PY, "-m", "roughtrac_ros.cli", "run", "--quiet", "--view", "--port", str(ws), "--http-port", str(http),
+                  "--ros-args", "-p", "road_class:=D", "-p", f"publish_rate:={HOSTILE_RATE}"])
+    sink = Sink("traction/state")
+    try:
+        sink.run(WARMUP + 2.0, record=False)
+        baseline = hostile_phase(sink, proc.pid, http, HOSTILE_PHASE)
+        attack = subprocess.Popen([PY, str(Path(__file__).resolve()), "--hostile-clients", str(ws), str(http), str(HOSTILE_PHASE)],
+                                  stdout=subprocess.PIPE, text=True, cwd=REPO)
+        during = hostile_phase(sink, proc.pid, http, HOSTILE_PHASE, attack)
+        out, _ = attack.communicate(timeout=10)
+        after = hostile_phase(sink, proc.pid, http, HOSTILE_PHASE)
+        opened = json.loads(out.strip().splitlines()[-1]) if out.strip() else {}
+    finally:
+        sink.close()
+        stop([proc])
+    print(f"the live view under hostile clients (composed graph, {HOSTILE_RATE:g} states/s configured, {HOSTILE_PHASE:g} s "
+          f"a phase; this machine, this run)")
+    print(f"  attack: {opened.get('http', 0)} half-open page connections opened ({opened.get('http_refused', 0)} refused), "
+          f"{opened.get('foxglove', 0)} non-reading Foxglove clients subscribed ({opened.get('foxglove_refused', 0)} refused "
+          "by the gate's cap); all closed at once at the end of the attack")
+    print(f"  {'':22}{'η_n /s':>8}{'of rate':>9}{'lost':>6}{'gap max s':>11}{'RSS max MB':>12}{'RSS end MB':>12}"
+          f"{'threads':>9}{'page ok':>9}")
+    for name, r in (("baseline", baseline), ("under attack", during), ("after", after)):
+        print(f"  {name:22}{r['rate']:8.1f}{r['rate'] / HOSTILE_RATE:9.2f}{r['lost']:6d}{r['gap']:11.2f}{r['rss_max']:12.0f}"
+              f"{r['rss_end']:12.0f}{r['threads']:9d}{r['page'] * 100:8.0f}%")
+    ratio = min(during["rate"], after["rate"]) / baseline["rate"]
+    grown = max(during["rss_max"], after["rss_max"]) - baseline["rss_max"]
+    print(f"  η_n rate under attack and after / baseline: {ratio:.2f} (aim ≥ 0.95: {'met' if ratio >= 0.95 else 'MISSED'}); "
+          f"view RSS grew {grown:.0f} MB (aim < 100 MB: {'met' if grown < 100 else 'MISSED'}); the page answered "
+          f"{after['first_page']:.1f} s after the attack ended")
+
+
 def configurations() -> dict[str, tuple[list[list[str]], str]]:
     """name → (process command lines, the topic whose stamps the sink takes)."""
     bare = [PY, str(HERE / "bare_ros.py"), "relay-graph"]
@@ -262,6 +397,15 @@ def configurations() -> dict[str, tuple[list[list[str]], str]]:
 def main() -> int:
     from domain_coordinator import domain_id
 
+    if sys.argv[1:2] == ["--hostile-clients"]:
+        hostile_clients(int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4]))
+        return 0
+    if sys.argv[1:2] == ["--hostile-view"]:
+        with domain_id() as domain:
+            os.environ["ROS_DOMAIN_ID"] = str(domain)
+            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+            hostile_view()
+        return 0
     rounds: dict[str, list[dict[str, float]]] = {}
     with contextlib.ExitStack() as stack:
         os.environ["ROS_DOMAIN_ID"] = str(stack.enter_context(domain_id()))

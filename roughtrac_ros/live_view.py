@@ -86,27 +86,60 @@ class _Subscriptions:
 
 
 class FoxgloveChannels(JsonChannels):
-    """A Foxglove WebSocket server for the channels. A client that does not read holds at most
-    FOXGLOVE_BACKLOG messages in the server (the oldest are dropped for newer ones)."""
+    """A Foxglove WebSocket server for the channels, reached through a FoxgloveGate on ``bind``:``port``
+    (the SDK's own server listens on 127.0.0.1 beside it). A client that does not read holds at most
+    FOXGLOVE_BACKLOG messages in the server, and the gate drops it when it stays so (GateLimits)."""
 
-    def __init__(self, bind: str, port: int) -> None:
+    def __init__(self, bind: str, port: int, limits: GateLimits | None = None) -> None:
         super().__init__()
         self.subscriptions = _Subscriptions()
+        self.client_errors = _quiet_foxglove_clients()
         try:
-            self.server = self._foxglove.start_server(name="roughtrac", host=bind, port=port, capabilities=[],
+            self.server = self._foxglove.start_server(name="roughtrac", host="127.0.0.1", port=0, capabilities=[],
                                                       context=self.context, server_listener=self.subscriptions,
                                                       message_backlog_size=FOXGLOVE_BACKLOG)
         except Exception as exc:
-            raise RoughtracError(f"the Foxglove server cannot listen on {bind}:{port}: {exc}") from None
+            raise RoughtracError(f"the Foxglove server cannot start: {exc}") from None
+        try:
+            self.gate = FoxgloveGate(bind, port, int(self.server.port), limits or GateLimits())
+        except RoughtracError:
+            self.server.stop()
+            raise
 
     @property
     def port(self) -> int:
         """The port it listens on (the one asked for, or the system's pick for 0)."""
-        return int(self.server.port)
+        return self.gate.port
 
     def close(self) -> None:
         """Stop the server."""
+        self.gate.close()
         self.server.stop()
+
+
+class _Count(logging.Handler):
+    """Counts the records it gets, and shows none."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.count = 0
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.count += 1
+
+
+def _quiet_foxglove_clients() -> _Count:
+    """foxglove-sdk logs each client's faults (a reset, a bad message, a handshake cut short) as
+    errors; they are the client's, and normal on a network: counted, never printed. What fails in
+    the server itself is raised to us instead."""
+    logger = logging.getLogger("foxglove.websocket")
+    for handler in logger.handlers:
+        if isinstance(handler, _Count):
+            return handler
+    handler = _Count()
+    logger.addHandler(handler)
+    logger.propagate = False
+    return handler
 
 
 class ViewRecording(JsonChannels):
@@ -126,6 +159,100 @@ def cab_page() -> bytes:
     return resources.files("roughtrac_ros").joinpath("cab.html").read_bytes()
 
 
+class LoopServer:
+    """A TCP server on one asyncio loop in one thread of its own: a client costs a coroutine, never a
+    thread, whatever it does. Subclasses answer in ``_serve``, calling ``_heard`` once the client's
+    request is in. At most ``connections`` are served at once: a client beyond them takes the place
+    of the oldest that has not finished its request yet (so a flood of half-open connections cannot
+    keep a real client out), or, when every place is taken by a client being answered, is answered
+    ``_refuse`` and closed straight away."""
+
+    NAME = "server"
+
+    def __init__(self, bind: str, port: int, connections: int, limit: int) -> None:
+        self.connections = connections
+        self.active = 0  # clients being served now (only the loop's thread changes it)
+        self.refused = self.evicted = 0
+        self.waiting: dict[asyncio.StreamWriter, None] = {}  # clients whose request is not in yet, oldest first
+        self._evicted: set[asyncio.StreamWriter] = set()
+        self.loop = asyncio.new_event_loop()
+        self.loop.set_exception_handler(self._on_loop_error)
+        try:
+            self.server = self.loop.run_until_complete(asyncio.start_server(self._admit, bind, port, limit=limit, backlog=128))
+        except OSError as exc:
+            self.loop.close()
+            raise RoughtracError(f"the {self.NAME} cannot listen on {bind}:{port}: {exc.strerror or exc}") from None
+        self.thread = threading.Thread(target=self.loop.run_forever, name=f"roughtrac-{self.NAME}", daemon=True)
+        self.thread.start()
+
+    @property
+    def port(self) -> int:
+        """The port it listens on."""
+        return int(self.server.sockets[0].getsockname()[1])
+
+    async def _admit(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        if self.active >= self.connections:
+            if not self.waiting:
+                self.refused += 1
+                writer.write(self._refuse())
+                writer.close()
+                return
+            oldest = next(iter(self.waiting))
+            del self.waiting[oldest]
+            oldest.transport.abort()  # its socket is closed now; its coroutine ends at its next await
+            self._evicted.add(oldest)
+            self.evicted += 1
+            self.active -= 1
+        self.active += 1
+        self.waiting[writer] = None
+        try:
+            await self._serve(reader, writer)
+        except (OSError, asyncio.TimeoutError, asyncio.IncompleteReadError, asyncio.LimitOverrunError):
+            self._dropped()  # the client left, said nothing or read nothing: its business, not an error
+        finally:
+            if writer in self._evicted:
+                self._evicted.discard(writer)  # its place went to the client that evicted it
+            else:
+                self.active -= 1
+            self.waiting.pop(writer, None)
+            writer.transport.abort()  # nothing left to send: free the socket now, whatever the client does
+
+    def _heard(self, writer: asyncio.StreamWriter) -> None:
+        """The client's request is in: from now on its place is its own."""
+        self.waiting.pop(writer, None)
+
+    def _refuse(self) -> bytes:
+        return b""
+
+    async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        raise NotImplementedError
+
+    def _dropped(self) -> None:
+        log.debug("%s: a client left before it was served", self.NAME)
+
+    def _on_loop_error(self, loop: asyncio.AbstractEventLoop, context: dict[str, Any]) -> None:
+        exc = context.get("exception")
+        if isinstance(exc, (OSError, asyncio.TimeoutError, asyncio.IncompleteReadError)):
+            self._dropped()
+            return
+        log.warning("%s: %s%s", self.NAME, context.get("message", "error"), f": {exc!r}" if exc else "")
+
+    def close(self) -> None:
+        """Stop serving and drop every client."""
+        async def stop() -> None:
+            self.server.close()
+            for task in asyncio.all_tasks():
+                if task is not asyncio.current_task():
+                    task.cancel()
+
+        if self.loop.is_running():
+            asyncio.run_coroutine_threadsafe(stop(), self.loop).result(5.0)
+            self.loop.call_soon_threadsafe(self.loop.stop)
+            self.thread.join(5.0)
+        if not self.loop.is_running():
+            self.loop.close()
+
+
 @dataclass(frozen=True)
 class PageLimits:
     """What one cab-page client may take of the server: it answers ``connections`` at once (more are
@@ -143,12 +270,11 @@ class PageCounts:
     """What the cab page's server did (the view's /diagnostics)."""
 
     served: int = 0
-    refused: int = 0  # over the connection limit
     dropped: int = 0  # gone, silent or too slow before the answer was taken: normal, not an error
     too_large: int = 0
 
 
-REASONS = {200: "OK", 404: "Not Found", 405: "Method Not Allowed", 400: "Bad Request", 431: "Request Header Fields Too Large",
+REASONS = {200: "OK", 404: "Not Found", 405: "Method Not Allowed", 431: "Request Header Fields Too Large",
            503: "Service Unavailable"}
 
 
@@ -158,33 +284,17 @@ def _response(code: int, kind: str, body: bytes, extra: str = "") -> bytes:
     return head.encode("latin-1") + body
 
 
-class CabServer:
-    """GET / is the cab page, GET /state.json what it shows now; nothing else is served or accepted.
+class CabServer(LoopServer):
+    """GET / is the cab page, GET /state.json what it shows now; nothing else is served or accepted,
+    within PageLimits. ``state`` hands over the newest state.json already encoded (the view renders
+    it on its own thread): the server shares no lock with anything."""
 
-    One thread with one asyncio loop serves every client, within PageLimits: a client that connects
-    and says nothing, or never reads, costs a slot for a few seconds and no thread. ``state`` hands
-    over the newest state.json, already encoded (the view renders it on its own thread): the server
-    shares no lock with anything."""
+    NAME = "cab page"
 
     def __init__(self, bind: str, port: int, state: Callable[[], bytes], limits: PageLimits = PageLimits()) -> None:
         self.page, self.state, self.limits = cab_page(), state, limits
         self.counts = PageCounts()
-        self.active = 0  # connections being answered now (the loop's thread alone changes it)
-        self.loop = asyncio.new_event_loop()
-        self.loop.set_exception_handler(self._on_loop_error)
-        try:
-            self.server = self.loop.run_until_complete(
-                asyncio.start_server(self._serve, bind, port, limit=limits.request_bytes, backlog=128))
-        except OSError as exc:
-            self.loop.close()
-            raise RoughtracError(f"the cab page cannot listen on {bind}:{port}: {exc.strerror or exc}") from None
-        self.thread = threading.Thread(target=self.loop.run_forever, name="cab-page", daemon=True)
-        self.thread.start()
-
-    @property
-    def port(self) -> int:
-        """The port it listens on."""
-        return int(self.server.sockets[0].getsockname()[1])
+        super().__init__(bind, port, limits.connections, limits.request_bytes)
 
     def _answer(self, request: bytes) -> bytes:
         method, _, rest = request.partition(b" ")
@@ -197,48 +307,110 @@ class CabServer:
             return _response(200, "application/json", self.state())
         return _response(404, "text/plain", b"not found")
 
+    def _refuse(self) -> bytes:
+        return _response(503, "text/plain", b"busy")
+
     async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        if self.active >= self.limits.connections:
-            self.counts.refused += 1
-            writer.write(_response(503, "text/plain", b"busy"))
-            writer.transport.abort() if writer.transport.get_write_buffer_size() else writer.close()
-            return
-        self.active += 1
         try:
-            try:
-                head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), self.limits.request_timeout)
-                answer = self._answer(head)
-            except (asyncio.LimitOverrunError, ValueError):  # a request over request_bytes
-                self.counts.too_large += 1
-                answer = _response(431, "text/plain", b"request too large")
-            writer.write(answer)
-            await asyncio.wait_for(writer.drain(), self.limits.response_timeout)
-            self.counts.served += 1
-        except (OSError, asyncio.TimeoutError, asyncio.IncompleteReadError):
-            self.counts.dropped += 1  # the client left, said nothing or read nothing: its business, not an error
-            log.debug("cab page: a client left before its answer was taken")
+            head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), self.limits.request_timeout)
+            self._heard(writer)
+            answer = self._answer(head)
+        except asyncio.LimitOverrunError:  # no end of the headers within request_bytes
+            self.counts.too_large += 1
+            answer = _response(431, "text/plain", b"request too large")
+        writer.write(answer)
+        await asyncio.wait_for(writer.drain(), self.limits.response_timeout)
+        self.counts.served += 1
+
+    def _dropped(self) -> None:
+        self.counts.dropped += 1
+        super()._dropped()
+
+
+@dataclass(frozen=True)
+class GateLimits:
+    """What one Foxglove client may take: ``connections`` at once (more are closed at once), a
+    handshake of at most ``request_bytes`` within ``request_timeout`` seconds, frames and messages
+    from it of at most ``message_bytes`` (its subscriptions: the view takes nothing else), and
+    ``slow_timeout`` seconds for it to take what is waiting for it before it is dropped."""
+
+    connections: int = 16
+    request_bytes: int = 8192
+    request_timeout: float = 5.0
+    message_bytes: int = 65536
+    slow_timeout: float = 10.0
+
+
+@dataclass
+class GateCounts:
+    """What the Foxglove gate did (the view's /diagnostics)."""
+
+    clients: int = 0
+    left: int = 0  # left, reset, or cut short their handshake: normal
+    too_slow: int = 0
+    too_large: int = 0
+
+
+class FoxgloveGate(LoopServer):
+    """Foxglove's WebSocket on ``bind``:``port``, relayed to foxglove-sdk's server on 127.0.0.1:``inner``
+    within GateLimits: the SDK has no limit on clients, on what a client sends (a 16 MB frame cost
+    340 MB) or on how long a client may read nothing. It reads the frames a client sends far enough
+    to know their lengths; what the server sends passes as it is."""
+
+    NAME = "Foxglove gate"
+
+    def __init__(self, bind: str, port: int, inner: int, limits: GateLimits) -> None:
+        self.inner, self.limits = inner, limits
+        self.counts = GateCounts()
+        super().__init__(bind, port, limits.connections, limits.request_bytes)
+
+    async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), self.limits.request_timeout)
+        self._heard(writer)
+        up_reader, up_writer = await asyncio.wait_for(asyncio.open_connection("127.0.0.1", self.inner),
+                                                      self.limits.request_timeout)
+        try:
+            up_writer.write(head)
+            self.counts.clients += 1
+            legs = [asyncio.ensure_future(self._to_client(up_reader, writer)),
+                    asyncio.ensure_future(self._to_server(reader, up_writer))]
+            done, pending = await asyncio.wait(legs, return_when=asyncio.FIRST_COMPLETED)
+            for leg in pending:
+                leg.cancel()
+            for leg in done:
+                leg.result()  # a leg's OSError is a client gone: counted by _admit
         finally:
-            self.active -= 1
-            writer.transport.abort()  # nothing left to send: free the socket now, whatever the client does
+            up_writer.transport.abort()
 
-    def _on_loop_error(self, loop: asyncio.AbstractEventLoop, context: dict[str, Any]) -> None:
-        exc = context.get("exception")
-        if isinstance(exc, (OSError, asyncio.TimeoutError, asyncio.IncompleteReadError)):
-            self.counts.dropped += 1
-            return
-        log.warning("cab page: %s%s", context.get("message", "error"), f": {exc!r}" if exc else "")
+    def _dropped(self) -> None:
+        self.counts.left += 1
+        super()._dropped()
 
-    def close(self) -> None:
-        """Stop serving."""
-        async def stop() -> None:
-            self.server.close()
-            for task in asyncio.all_tasks():
-                if task is not asyncio.current_task():
-                    task.cancel()
+    async def _to_client(self, server: asyncio.StreamReader, client: asyncio.StreamWriter) -> None:
+        while chunk := await server.read(1 << 16):
+            client.write(chunk)
+            try:  # drain() waits only while more than 64 kB wait for the client
+                await asyncio.wait_for(client.drain(), self.limits.slow_timeout)
+            except asyncio.TimeoutError:
+                self.counts.too_slow += 1
+                log.debug("Foxglove gate: dropped a client that took nothing for %.0f s", self.limits.slow_timeout)
+                return
 
-        if self.loop.is_running():
-            asyncio.run_coroutine_threadsafe(stop(), self.loop).result(5.0)
-            self.loop.call_soon_threadsafe(self.loop.stop)
-            self.thread.join(5.0)
-        if not self.loop.is_running():
-            self.loop.close()
+    async def _to_server(self, client: asyncio.StreamReader, server: asyncio.StreamWriter) -> None:
+        message = 0  # bytes of the message so far (a fragmented one spans frames)
+        while True:
+            head = await client.readexactly(2)
+            size = head[1] & 0x7F
+            extended = await client.readexactly({126: 2, 127: 8}.get(size, 0))
+            if extended:
+                size = int.from_bytes(extended, "big")
+            mask = await client.readexactly(4 if head[1] & 0x80 else 0)
+            opcode = head[0] & 0x0F
+            if not opcode & 0x08:  # a control frame (close, ping, pong) stands alone, inside a message or not
+                message = message + size if opcode == 0 else size  # opcode 0: a continuation
+            if max(size, message) > self.limits.message_bytes:
+                self.counts.too_large += 1
+                log.debug("Foxglove gate: dropped a client that sent a %d-byte message", max(size, message))
+                return
+            server.write(head + extended + mask + await client.readexactly(size))
+            await server.drain()

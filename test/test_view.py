@@ -104,6 +104,49 @@ def test_the_cab_page_banner_says_stale_inputs_and_where_the_model_does_not_hold
     assert math.isfinite(cab.snapshot(601.0)["eta_n"])
 
 
+def test_state_json_is_the_snapshot_with_the_plot_redone_at_most_once_a_second():
+    from roughtrac_ros.graph.view import StateJson
+
+    cab, page = CabView(stale_after=3.0), StateJson(history_period=1.0)
+    assert json.loads(page.data) == CabView().snapshot(0.0)
+    for k in range(10):
+        cab.on_frame("traction/state", _state(0.7 + k * 1e-3, stamp=(100 + k, 0)), 100.0 + k * 0.1)
+        page.render(cab, 100.0 + k * 0.1)
+    shown = json.loads(page.data)
+    assert {k: v for k, v in shown.items() if k != "history"} == cab.snapshot(101.0, history=False) | {"age_s": shown["age_s"]}
+    assert shown["eta_n"] == pytest.approx(0.709) and shown["history"] == [[0.0, 0.7]]  # the plot as it was at 100.0 s
+    assert json.loads(page.render(cab, 101.0)) == cab.snapshot(101.0)  # a second on: all of it
+    assert json.loads(page.render(cab, 105.0))["banner"].startswith("inputs stale")  # no new state: the head still ages
+
+
+def _page_status(port: int) -> int:
+    import socket
+
+    with socket.create_connection(("127.0.0.1", port), timeout=5.0) as s:
+        s.sendall(b"GET /state.json HTTP/1.1\r\nHost: cab\r\n\r\n")
+        return int(s.recv(64).split()[1])
+
+
+def test_the_page_answers_a_real_client_through_a_flood_of_silent_connections():
+    """With 4 places, 40 connections that never finish a request take none of them from a client
+    that asks: the oldest silent one gives its place; a client answered takes it back."""
+    import socket
+
+    from roughtrac_ros.live_view import CabServer, PageLimits
+
+    server = CabServer("127.0.0.1", 0, lambda: b'{"eta_n": 0.7}', PageLimits(connections=4, request_timeout=60.0))
+    try:
+        silent = [socket.create_connection(("127.0.0.1", server.port), timeout=5.0) for _ in range(40)]
+        for s in silent:
+            s.sendall(b"GET /state.json HTTP/1.1\r\n")
+        assert [_page_status(server.port) for _ in range(5)] == [200] * 5
+        assert server.evicted >= 36 and server.active <= 4 and server.refused == 0
+        for s in silent:
+            s.close()
+    finally:
+        server.close()
+
+
 # ------------------------------------------------------------------------------- over DDS and WebSocket
 ros_helpers = optional("ros_helpers", "rclpy")  # None without them: the test that needs them says so
 websockets = optional("websockets")
@@ -412,6 +455,123 @@ def test_a_foxglove_client_that_never_reads_holds_a_bounded_backlog():
         done.set()
         thread.join(10.0)
         graph.close()
+
+
+def _gate(**limits):
+    from roughtrac_ros.live_view import FoxgloveChannels, GateLimits
+
+    fox = FoxgloveChannels("127.0.0.1", 0, GateLimits(**limits))
+    fox.log("/bulk", {"type": "object"}, {"pad": ""}, 1)
+    return fox
+
+
+async def _subscribed(port: int, **options):
+    """A Foxglove client subscribed to /bulk."""
+    ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], max_size=2**24, **options)
+    while True:
+        op = json.loads(await ws.recv())
+        if op["op"] == "advertise" and any(c["topic"] == "/bulk" for c in op["channels"]):
+            channel = next(c["id"] for c in op["channels"] if c["topic"] == "/bulk")
+            await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": channel}]}))
+            return ws
+
+
+def _until(condition, timeout: float) -> bool:
+    import time
+
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not condition():
+        time.sleep(0.05)
+    return condition()
+
+
+def test_the_foxglove_gate_drops_a_client_that_stops_reading_and_keeps_serving_the_others():
+    import threading
+
+    fox = _gate(slow_timeout=1.0)
+    pad = {"pad": "x" * 50_000}
+    got: list[int] = []
+    stop = threading.Event()
+
+    async def clients() -> None:
+        slow = await _subscribed(fox.port, max_queue=1)
+        slow.transport.pause_reading()  # it reads nothing from now on
+        fast = await _subscribed(fox.port)
+        while not stop.is_set():
+            try:
+                raw = await asyncio.wait_for(fast.recv(), 0.2)
+            except asyncio.TimeoutError:
+                continue
+            if isinstance(raw, bytes) and raw[0] == 1:
+                got.append(struct.unpack_from("<Q", raw, 5)[0])
+        await fast.close()
+        slow.transport.abort()
+
+    thread = threading.Thread(target=lambda: asyncio.run(clients()), daemon=True)
+    thread.start()
+    try:
+        assert _until(lambda: fox.subscriptions.count == 2, 20.0)
+        k = 0
+        while fox.gate.counts.too_slow == 0 and k < 3000:  # ~150 MB offered to a client that reads none of it
+            k += 1
+            fox.log("/bulk", {"type": "object"}, pad, 1 + k)
+            if k % 20 == 0:
+                _until(lambda: False, 0.05)
+        assert fox.gate.counts.too_slow == 1 and _until(lambda: fox.gate.active == 1, 10.0), (k, fox.gate.counts)
+        fox.log("/bulk", {"type": "object"}, pad, 10**9)
+        assert _until(lambda: 10**9 in got, 10.0)  # the reading client still gets the newest
+    finally:
+        stop.set()
+        thread.join(10.0)
+        fox.close()
+
+
+def test_the_foxglove_gate_closes_a_client_that_sends_a_huge_message_and_caps_its_clients():
+    """A 16 MB message from a client closes it; silent connections give their place to a client that
+    speaks; when every place is a real client's, one more is refused at once."""
+    import socket
+    import threading
+
+    fox = _gate(connections=4)
+    result: dict = {}
+
+    async def huge() -> None:
+        ws = await _subscribed(fox.port)
+        before = _rss_mb()
+        try:
+            await ws.send("{" + " " * (16 << 20) + "}")  # 16 MB where a subscription takes a few hundred bytes
+            await asyncio.wait_for(ws.recv(), 10.0)
+        except websockets.ConnectionClosed:
+            result["closed"] = True
+        result["grown"] = _rss_mb() - before
+
+    try:
+        thread = threading.Thread(target=lambda: asyncio.run(huge()))
+        thread.start()
+        thread.join(60.0)
+        assert result.get("closed") and fox.gate.counts.too_large == 1, (result, fox.gate.counts)
+        assert result["grown"] < 100.0  # the client's own 16 MB message and its copies, not the server's
+        idle = [socket.create_connection(("127.0.0.1", fox.port), timeout=5.0) for _ in range(10)]  # never a handshake
+        assert _until(lambda: fox.gate.evicted == 6 and fox.gate.active == 4, 10.0), (fox.gate.evicted, fox.gate.active)
+
+        async def clients() -> None:
+            held = [await _subscribed(fox.port) for _ in range(4)]  # each takes a silent one's place
+            result["held"] = fox.gate.active
+            try:
+                extra = await _subscribed(fox.port, open_timeout=5.0)
+                await extra.close()
+            except (OSError, websockets.WebSocketException, asyncio.TimeoutError):
+                result["refused"] = fox.gate.refused  # every place is a client's past its handshake
+            for ws in held:
+                await ws.close()
+
+        asyncio.run(asyncio.wait_for(clients(), 30.0))
+        for s in idle:
+            s.close()
+        assert result["held"] == 4 and result.get("refused") == 1, result
+        assert _until(lambda: fox.gate.active == 0, 10.0)
+    finally:
+        fox.close()
 
 
 def _paths(node) -> list[str]:

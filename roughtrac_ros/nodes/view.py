@@ -156,9 +156,14 @@ class ViewLogic(NodeLogic[ViewStage, dict[str, Any]]):
                   "foxglove_subscriptions": self.foxglove.subscriptions.count if self.foxglove is not None else 0,
                   "cab_port": self.cab_server.port if self.cab_server is not None else 0}
         if self.cab_server is not None:
-            counts = self.cab_server.counts
-            values |= {"cab_served": counts.served, "cab_refused": counts.refused, "cab_dropped": counts.dropped,
-                       "cab_too_large": counts.too_large}
+            page = self.cab_server.counts
+            values |= {"cab_served": page.served, "cab_refused": self.cab_server.refused, "cab_dropped": page.dropped,
+                       "cab_too_large": page.too_large}
+        if self.foxglove is not None:
+            gate = self.foxglove.gate.counts
+            values |= {"foxglove_clients": gate.clients, "foxglove_refused": self.foxglove.gate.refused,
+                       "foxglove_left": gate.left, "foxglove_too_slow": gate.too_slow,
+                       "foxglove_too_large": gate.too_large, "foxglove_client_errors": self.foxglove.client_errors.count}
         return OK, f"serving {len(self.subscribed)} topic(s)", values
 
 
