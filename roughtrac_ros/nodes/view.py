@@ -36,7 +36,7 @@ from .params import COMMON, VIEW
 
 FLOAT_ARRAY = "std_msgs/msg/Float64MultiArray"
 DISCOVERY_PERIOD = 1.0  # s between looks for new frame topics
-RENDER_PERIOD = 0.1  # s between renders of the cab page's state (it polls at 2 Hz)
+RENDER_PERIOD = 0.1  # s between renders of the cab page's state: it polls at 2 Hz and must follow a state within 1 s
 
 
 class ViewStage:
