@@ -485,6 +485,7 @@ def _until(condition, timeout: float) -> bool:
     return condition()
 
 
+@needs("websockets", "foxglove")
 def test_the_foxglove_gate_drops_a_client_that_stops_reading_and_keeps_serving_the_others():
     import threading
 
@@ -526,6 +527,7 @@ def test_the_foxglove_gate_drops_a_client_that_stops_reading_and_keeps_serving_t
         fox.close()
 
 
+@needs("websockets", "foxglove")
 def test_the_foxglove_gate_closes_a_client_that_sends_a_huge_message_and_caps_its_clients():
     """A 16 MB message from a client closes it; silent connections give their place to a client that
     speaks; when every place is a real client's, one more is refused at once."""
