@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import os
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -181,7 +182,8 @@ class LoopServer:
             self.server = self.loop.run_until_complete(asyncio.start_server(self._admit, bind, port, limit=limit, backlog=128))
         except OSError as exc:
             self.loop.close()
-            raise RoughtracError(f"the {self.NAME} cannot listen on {bind}:{port}: {exc.strerror or exc}") from None
+            why = os.strerror(exc.errno) if exc.errno else str(exc)  # asyncio words it at length
+            raise RoughtracError(f"the {self.NAME} cannot listen on {bind}:{port}: {why}") from None
         self.thread = threading.Thread(target=self.loop.run_forever, name=f"roughtrac-{self.NAME}", daemon=True)
         self.thread.start()
 
@@ -357,7 +359,7 @@ class FoxgloveGate(LoopServer):
     340 MB) or on how long a client may read nothing. It reads the frames a client sends far enough
     to know their lengths; what the server sends passes as it is."""
 
-    NAME = "Foxglove gate"
+    NAME = "Foxglove server"
 
     def __init__(self, bind: str, port: int, inner: int, limits: GateLimits) -> None:
         self.inner, self.limits = inner, limits
@@ -393,7 +395,7 @@ class FoxgloveGate(LoopServer):
                 await asyncio.wait_for(client.drain(), self.limits.slow_timeout)
             except asyncio.TimeoutError:
                 self.counts.too_slow += 1
-                log.debug("Foxglove gate: dropped a client that took nothing for %.0f s", self.limits.slow_timeout)
+                log.debug("Foxglove server: dropped a client that took nothing for %.0f s", self.limits.slow_timeout)
                 return
 
     async def _to_server(self, client: asyncio.StreamReader, server: asyncio.StreamWriter) -> None:
@@ -410,7 +412,7 @@ class FoxgloveGate(LoopServer):
                 message = message + size if opcode == 0 else size  # opcode 0: a continuation
             if max(size, message) > self.limits.message_bytes:
                 self.counts.too_large += 1
-                log.debug("Foxglove gate: dropped a client that sent a %d-byte message", max(size, message))
+                log.debug("Foxglove server: dropped a client that sent a %d-byte message", max(size, message))
                 return
             server.write(head + extended + mask + await client.readexactly(size))
             await server.drain()
