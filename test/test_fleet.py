@@ -419,6 +419,29 @@ def test_a_symlinked_bag_folder_is_found_and_a_link_loop_said(tmp_path):
 
 
 @needs("pyarrow", "distributed", "rosbags")
+def test_a_symlink_loop_in_an_archive_is_that_entry_failing_and_the_rest_replayed(tmp_path):
+    """A link loop named as a bag (x.mcap → y.mcap → x.mcap, and one to itself) aborted the whole
+    batch (Path.resolve raised): now each is a failure with its one-line reason, and the good
+    bags are replayed."""
+    archive = tmp_path / "archive"
+    (archive / "van").mkdir(parents=True)
+    shutil.copytree(BAGS / "sine_34kPa_3mps", archive / "van" / "sine_34kPa_3mps")
+    (archive / "van" / "x.mcap").symlink_to("y.mcap")
+    (archive / "van" / "y.mcap").symlink_to("x.mcap")
+    (archive / "self.db3").symlink_to("self.db3")
+    outcomes = batch.run_batch([str(archive)], str(tmp_path / "ds"), defaults(), workers=1)
+    status = {Path(o["bag"]).name: o["status"] for o in outcomes}
+    assert status == {"sine_34kPa_3mps": "ok", "x.mcap": "failed", "y.mcap": "failed", "self.db3": "failed"}
+    for o in outcomes:
+        if o["status"] == "failed":
+            assert o["error"] == f"{o['bag']}: a symbolic link loop, not a bag"
+    tables = dataset.read_dataset(tmp_path / "ds")
+    assert tables["bags"].num_rows == 1 and tables["failures"].num_rows == 3
+    with pytest.raises(RoughtracError, match="self.db3: a symbolic link loop or a link to nothing"):
+        batch.find_bags([str(archive / "self.db3")])  # given by name: a bad command, in one line
+
+
+@needs("pyarrow", "distributed", "rosbags")
 def test_sigterm_stops_a_batch_cleanly_keeping_the_bags_done(tmp_path):
     """SIGTERM ended batch by the signal with leaked-semaphore warnings; it now stops as Ctrl-C
     does: exit 130, one line, the cluster closed, the dataset whole and resumable."""

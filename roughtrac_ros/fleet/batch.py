@@ -30,17 +30,24 @@ BAG_SUFFIXES = (".mcap", ".db3")
 def find_bags(paths: list[str], warn: Callable[[str], None] = lambda _: None) -> list[Path]:
     """The bags in ``paths``: bag folders (metadata.yaml), lone .mcap/.db3 files, and those found
     under any other folder (symbolic links to folders followed, each real folder once: a link
-    back up the tree is said and skipped), in a stable order."""
+    back up the tree is said and skipped; a folder that cannot be searched is said), in a
+    stable order. A bag's name that is a symbolic link loop is kept: its task fails with one
+    line, and the other bags go on."""
     found: list[Path] = []
     for text in paths:
         path = Path(text)
         if not path.exists():
-            raise RoughtracError(f"{path}: no such file or folder")
+            what = "a symbolic link loop or a link to nothing" if path.is_symlink() else "no such file or folder"
+            raise RoughtracError(f"{path}: {what}")
         if path.is_file() or (path / "metadata.yaml").is_file():
             found.append(path)
             continue
         seen: set[str] = set()
-        for root, dirs, files in os.walk(path, followlinks=True):
+
+        def unsearchable(exc: OSError) -> None:
+            warn(f"{exc.filename}: cannot be searched ({exc.strerror}): skipped")
+
+        for root, dirs, files in os.walk(path, followlinks=True, onerror=unsearchable):
             here = Path(root)
             real = os.path.realpath(root)
             if real in seen:
@@ -54,7 +61,8 @@ def find_bags(paths: list[str], warn: Callable[[str], None] = lambda _: None) ->
                 continue
             dirs[:] = sorted(d for d in dirs if not d.startswith("."))
             found += [here / f for f in sorted(files) if f.endswith(BAG_SUFFIXES)]
-    unique = sorted({p.resolve(): p for p in found}.values(), key=lambda p: str(p))
+    # realpath, not Path.resolve: a link loop resolves to itself here instead of raising
+    unique = sorted({os.path.realpath(p): p for p in found}.values(), key=lambda p: str(p))
     if not unique:
         raise RoughtracError(f"no bags under {', '.join(paths)} (folders with metadata.yaml, or .mcap/.db3 files)")
     return unique
@@ -63,10 +71,10 @@ def find_bags(paths: list[str], warn: Callable[[str], None] = lambda _: None) ->
 def vehicle_of(bag: Path, inputs: list[Path]) -> str:
     """The vehicle a bag belongs to: the first folder below the input that holds it (fleets keep
     a folder per vehicle), else the bag's own parent folder's name."""
-    resolved = bag.resolve()
+    resolved = Path(os.path.realpath(bag))
     for base in inputs:
         try:
-            rel = resolved.relative_to(base.resolve())
+            rel = resolved.relative_to(os.path.realpath(base))
         except ValueError:
             continue
         if len(rel.parts) > 1:
@@ -230,11 +238,11 @@ def run_batch(paths: list[str], out: str, values: dict[str, Any], scheduler: str
         futures = []
         for bag in bags:
             if not force and _compacted_and_done(index, bag, values, vehicle):
-                outcome = {"bag": str(bag.resolve()), "status": "skipped", "messages": 0, "seconds": 0.0, "windows": 0}
+                outcome = {"bag": os.path.realpath(bag), "status": "skipped", "messages": 0, "seconds": 0.0, "windows": 0}
                 outcomes.append(outcome)
                 bar.update(outcome)
                 continue
-            futures.append(client.submit(task or process_bag, str(bag.resolve()), str(root.resolve()), values,
+            futures.append(client.submit(task or process_bag, os.path.realpath(bag), str(root.resolve()), values,
                                          vehicle_of(bag, inputs), vehicle, force, reports,
                                          key=f"roughtrac-bag-{dataset.bag_id(bag)}", pure=False))
         for future in as_completed(futures):

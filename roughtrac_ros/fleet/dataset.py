@@ -22,6 +22,7 @@ all columns, in the schema metadata (``roughtrac.units``, JSON).
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import math
@@ -139,7 +140,7 @@ def _arrow(table: str, rows: list[dict[str, Any]]) -> Any:
 
 def bag_id(bag: str | Path) -> str:
     """A stable file name for ``bag``: its name and a hash of its resolved path."""
-    path = Path(bag).resolve()
+    path = Path(os.path.realpath(bag))  # Path.resolve raises on a link loop, which is a bag that fails
     safe = re.sub(r"[^A-Za-z0-9._-]+", "_", path.name)[:60] or "bag"
     return f"{safe}-{hashlib.sha1(str(path).encode()).hexdigest()[:10]}"
 
@@ -150,7 +151,12 @@ def fingerprint(bag: str | Path) -> str:
     files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
     h = hashlib.sha1()
     for f in files:
-        st = f.stat()
+        try:
+            st = f.stat()
+        except OSError as exc:
+            if exc.errno == errno.ELOOP:
+                raise RoughtracError(f"{f}: a symbolic link loop, not a bag") from None
+            raise
         h.update(f"{f.name}:{st.st_size}:{st.st_mtime_ns};".encode())
     return h.hexdigest()[:16]
 
