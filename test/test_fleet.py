@@ -173,7 +173,7 @@ def test_an_interrupted_bag_leaves_no_part_of_itself(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         batch.process_bag(str(bag), str(out), defaults(), "v")
     monkeypatch.setattr(dataset, "write_table", real)
-    assert list((out / "windows").glob("r*.parquet")) and not list((out / "bags").glob("r*.parquet"))
+    assert list((out / dataset.PENDING / "windows").glob("r*.parquet")) and not list((out / dataset.PENDING / "bags").glob("*"))
     assert dataset.read_dataset(out)["windows"].num_rows == 0
     assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
     assert batch.process_bag(str(bag), str(out), defaults(), "v")["status"] == "ok"  # not "skipped"
@@ -196,8 +196,8 @@ def test_a_write_that_fails_leaves_the_earlier_file_whole(tmp_path, monkeypatch)
     with pytest.raises(OSError):
         dataset.write_table(root, "failures", "x", [row | {"error": "second"}])
     monkeypatch.undo()
-    assert dataset.plain(pq.read_table(root / "failures" / "x.parquet")).to_pylist() == [row]
-    assert sorted(p.name for p in (root / "failures").iterdir()) == ["_schema.parquet", "x.parquet"]
+    assert dataset.plain(pq.read_table(dataset.pending(root, "failures", "x"))).to_pylist() == [row]
+    assert sorted(p.name for p in (root / dataset.PENDING / "failures").iterdir()) == ["x.parquet"]
 
 
 def test_the_output_is_a_new_folder_or_an_earlier_batch(tmp_path):
@@ -394,7 +394,7 @@ def test_a_rerun_killed_between_its_renames_leaves_no_lying_summary(tmp_path, mo
     with pytest.raises(KeyboardInterrupt):
         batch.process_bag(str(bag), str(out), other, "v")
     monkeypatch.setattr(dataset, "write_table", real)
-    windows_file = pq.read_table(out / "windows" / f"{dataset.bag_id(bag)}.parquet")
+    windows_file = pq.read_table(dataset.pending(out, "windows", dataset.bag_id(bag)))
     assert windows_file.num_rows != old_count  # the new run's windows are on disk beside the old summary
     after = dataset.read_dataset(out)
     assert after["windows"].num_rows == 0 and after["bags"].num_rows == 0  # no summary vouches for them
@@ -455,7 +455,7 @@ def test_sigterm_stops_a_batch_cleanly_keeping_the_bags_done(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "roughtrac_ros.cli", "batch", str(archive), "-o", str(out), "--workers", "1",
                              "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not list((out / "bags").glob("run*.parquet")) and proc.poll() is None:
+    while time.monotonic() < deadline and not list((out / dataset.PENDING / "bags").glob("run*.parquet")) and proc.poll() is None:
         time.sleep(0.1)
     assert proc.poll() is None, proc.communicate()
     proc.send_signal(signal.SIGTERM)
@@ -521,6 +521,53 @@ def test_every_table_reads_by_glob_with_its_columns_even_when_empty(tmp_path):
                for t in dataset.TABLES)
 
 
+# One line per format, never edited: other columns are a new FORMAT and a new line here.
+FORMATS = {"roughtrac-batch 3": "514a4cb275e6d3e1"}
+
+
+@needs("pyarrow", "distributed", "rosbags")
+def test_the_format_is_tied_to_its_columns(tmp_path, monkeypatch):
+    """The bags table gained 27 columns under the same "roughtrac-batch 2", and an old dataset's
+    glob dropped them: the format's columns are its digest, here and in each dataset's marker."""
+    assert FORMATS.get(dataset.FORMAT) == dataset.schema_digest(), \
+        "the columns changed: give dataset.FORMAT a new name and add its line to FORMATS"
+    assert len(set(FORMATS.values())) == len(FORMATS)
+    root = dataset.prepare(tmp_path / "ds")
+    marker = json.loads((root / dataset.MARKER).read_text())
+    assert (marker["format"], marker["schema"]) == (dataset.FORMAT, dataset.schema_digest())
+    # A column more (as the parameters came) or of another kind is another digest, and a dataset
+    # written with the other columns is refused, never globbed with the wrong ones.
+    bags = dataset.COLUMNS["bags"]
+    for other in (bags + (("param_new", "float", "m"),), bags[:-1] + (("written", "int", "ns"),)):
+        monkeypatch.setitem(dataset.COLUMNS, "bags", other)
+        assert dataset.schema_digest() not in FORMATS.values()
+        with pytest.raises(RoughtracError, match="with other columns"):
+            dataset.check_output(root)
+    monkeypatch.undo()
+    assert dataset.check_output(root) == root
+
+
+@needs("pyarrow", "distributed", "rosbags")
+def test_a_dataset_of_the_old_format_is_refused_in_one_line(tmp_path, capsys):
+    """A "roughtrac-batch 2" dataset, with its old _schema.parquet: batch and report refuse it in
+    one line naming its format and what to do, and change nothing in it."""
+    import pyarrow as pa
+
+    old = tmp_path / "old"
+    (old / "bags").mkdir(parents=True)
+    (old / dataset.MARKER).write_text(json.dumps({"format": "roughtrac-batch 2", "roughtrac": "0.9.0"}))
+    pq.write_table(pa.table({"bag": pa.array([], pa.string()), "bag_id": pa.array([], pa.string())}), old / "bags" / "_schema.parquet")
+    files = {p: p.read_bytes() for p in old.rglob("*") if p.is_file()}
+    for argv in (["batch", str(BAGS / "sine_34kPa_3mps"), "-o", str(old), "--workers", "1"],
+                 ["report", str(old), "-o", str(tmp_path / "f.html")]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "'roughtrac-batch 2'" in err and "roughtrac 0.9.0" in err, err
+        assert "new folder" in err and dataset.FORMAT in err
+    assert {p: p.read_bytes() for p in old.rglob("*") if p.is_file()} == files
+    assert not (tmp_path / "f.html").exists()
+
+
 @needs("pyarrow", "distributed", "rosbags")
 def test_stamps_are_timestamps_and_every_column_has_its_unit(fleet):
     import json as json_
@@ -532,7 +579,7 @@ def test_stamps_are_timestamps_and_every_column_has_its_unit(fleet):
     assert windows.schema.field("stamp").type == pa.timestamp("ns", tz="UTC")
     assert windows.schema.field("log_time").type == pa.timestamp("ns", tz="UTC")
     assert windows.schema.field("speed").metadata == {b"unit": b"m/s"}
-    units = json_.loads(pq.read_schema(out / "windows" / dataset.SCHEMA_FILE).metadata[b"roughtrac.units"])
+    units = json_.loads(pq.read_schema(out / "windows" / dataset.PART).metadata[b"roughtrac.units"])
     assert units["pressure"] == "Pa" and units["eta_n"] == "1" and units["stamp"] == "ns"
     bag = root / "tractor" / "rough1_34kPa_3mps"
     want = replay_offline(bag, None, defaults(), progress=False).estimates
@@ -576,49 +623,192 @@ def _copies(tmp_path: Path, n: int) -> list[Path]:
 
 
 def _files(out: Path) -> dict[str, list[str]]:
-    return {t: sorted(p.name for p in (out / t).glob("*.parquet") if p.name != dataset.SCHEMA_FILE) for t in dataset.TABLES}
+    """Each table folder's files, and each table's pending ones."""
+    listed = {t: sorted(p.name for p in (out / t).iterdir()) for t in dataset.TABLES}
+    return listed | {f"pending {t}": sorted(p.name for p in (out / dataset.PENDING / t).iterdir()) for t in dataset.TABLES}
 
 
 @needs("pyarrow", "distributed", "rosbags")
-def test_a_batch_leaves_one_part_per_table_not_a_file_per_bag(fleet):
+def test_a_batch_leaves_one_file_per_table_and_nothing_pending(fleet):
     _, out, _ = fleet
-    files = _files(out)
-    assert [len(files[t]) for t in ("windows", "vehicles", "bags", "failures")] == [1, 1, 1, 1]
-    assert all(name.startswith(dataset.PART) for names in files.values() for name in names)
+    assert _files(out) == {t: [dataset.PART] for t in dataset.TABLES} | {f"pending {t}": [] for t in dataset.TABLES}
     tables = dataset.read_dataset(out)
     for t in dataset.TABLES:  # a plain glob over a folder is the dataset, no bag counted twice
         assert pq.read_table(out / t).num_rows == tables[t].num_rows, t
 
 
-@needs("pyarrow", "distributed", "rosbags")
-def test_compaction_killed_anywhere_loses_no_bag_and_counts_none_twice(tmp_path, monkeypatch):
-    bags = _copies(tmp_path, 3)
-    out = dataset.prepare(tmp_path / "ds")
-    for bag in bags:
-        assert batch.process_bag(str(bag), str(out), defaults(), "v")["status"] == "ok"
-    want = dataset.plain(dataset.read_dataset(out)["windows"]).to_pylist()
-    assert len(want) > 30 and len(_files(out)["windows"]) == 3
-    real_unlink = Path.unlink
-    for survive in range(0, 8):  # dies at the first, second, ... removal (or not at all)
-        def dies(path, *a, calls=[], survive=survive, **kw):  # noqa: B006  (a fresh list per round)
-            calls.append(path)
-            if len(calls) > survive:
-                raise KeyboardInterrupt
-            return real_unlink(path, *a, **kw)
+def _glob(out: Path, table: str) -> list[tuple]:
+    """What a plain glob of a table folder reads: DuckDB's and pyarrow's, which must agree."""
+    import duckdb
 
-        monkeypatch.setattr(Path, "unlink", dies)
+    key = {"windows": "bag_id, wheel, sequence, eta_n", "vehicles": "bag_id, sequence, eta_n",
+           "bags": "bag_id, params", "failures": "bag_id, error"}[table]
+    got = sorted(duckdb.sql(f"select {key} from read_parquet('{out}/{table}/*.parquet')").fetchall())
+    arrow = pq.read_table(out / table, columns=[c.strip() for c in key.split(",")]).to_pylist()
+    assert got == sorted(tuple(r.values()) for r in arrow), table
+    return got
+
+
+# Every call that changes a folder (the writes of whole files inside pyarrow included).
+_FS_CALLS = [(os, "replace"), (os, "rename"), (os, "unlink"), (os, "remove"), (os, "rmdir"), (os, "mkdir"), (os, "link"),
+             (os, "symlink"), (pq, "write_table")]
+
+
+@needs("pyarrow", "distributed", "rosbags")
+def test_a_plain_glob_is_right_at_every_instant_of_a_compaction_and_after_one_killed_anywhere(tmp_path, monkeypatch):
+    """An interrupted compaction left windows/*.parquet at 430 rows for 215. Here a compaction
+    that commits a replayed-again bag, a failed one and a new one reads every table's glob
+    before each call that changes a folder, and is killed before each in turn: at every instant
+    the glob is the table before or after, and read_dataset is always the same."""
+    pytest.importorskip("duckdb")
+    bags = _copies(tmp_path, 4)
+    start = dataset.prepare(tmp_path / "start")
+    for bag in bags[:3]:
+        assert batch.process_bag(str(bag), str(start), defaults(), "v")["status"] == "ok"
+    dataset.compact(start)
+    before = {t: _glob(start, t) for t in dataset.TABLES}
+    assert len(before["windows"]) > 30 and len(before["bags"]) == 3
+    # Since: a bag replayed with other parameters, one broken, one new; all pending.
+    assert batch.process_bag(str(bags[0]), str(start), defaults() | {"window_length": 15.0}, "v")["status"] == "ok"
+    for f in bags[1].glob("*.mcap"):
+        f.write_bytes(b"\x89MCAP0\r\n" + os.urandom(2000))
+    assert batch.process_bag(str(bags[1]), str(start), defaults(), "v", force=True)["status"] == "failed"
+    assert batch.process_bag(str(bags[3]), str(start), defaults(), "v")["status"] == "ok"
+    assert {t: _glob(start, t) for t in dataset.TABLES} == before  # nothing pending is in a glob
+    state = {t: dataset.plain(v).to_pylist() for t, v in dataset.read_dataset(start).items()}
+
+    def whole(out: Path) -> None:
+        assert {t: dataset.plain(v).to_pylist() for t, v in dataset.read_dataset(out).items()} == state
+
+    out = Path(shutil.copytree(start, tmp_path / "done"))
+    dataset.compact(out)
+    after = {t: _glob(out, t) for t in dataset.TABLES}
+    whole(out)
+    assert len(after["bags"]) == 3 and len(after["failures"]) == 1 and after["windows"] != before["windows"]
+    assert after["windows"] == sorted((r["bag_id"], r["wheel"], r["sequence"], r["eta_n"]) for r in state["windows"])
+    seen: list[str] = []
+    out = Path(shutil.copytree(start, tmp_path / "watched"))
+    assert _compact_killed_at(monkeypatch, out, None, before, after, seen)  # every instant watched
+    assert len(seen) >= 8 and {"replace", "unlink", "write_table"} <= set(seen)
+    for killed in range(len(seen)):  # each instant up to a death is as watched above: the same calls
+        out = Path(shutil.copytree(start, tmp_path / f"killed{killed}"))
+        assert not _compact_killed_at(monkeypatch, out, killed, before, after, [])
+        for t in dataset.TABLES:
+            assert _glob(out, t) in (before[t], after[t]), (t, killed)
+        whole(out)  # read_dataset: the same at every step
+        dataset.compact(out)  # and the next one finishes what it began
+        assert {t: _glob(out, t) for t in dataset.TABLES} == after
+        whole(out)
+        assert _files(out) == _files(tmp_path / "done")
+
+
+def _compact_killed_at(monkeypatch, out: Path, killed: int | None, before: dict, after: dict, seen: list[str]) -> bool:
+    """Compact ``out``, dying (KeyboardInterrupt) before its call number ``killed`` that changes
+    a folder; with ``killed`` None, never, and every glob read before each such call (each must
+    be ``before`` or ``after``), their names in ``seen``. Whether it finished."""
+    real = {(m, n): getattr(m, n) for m, n in _FS_CALLS}
+    calls = [0]
+
+    def watched(*args, _real, _name, **kw):
+        if killed is None:
+            for t in dataset.TABLES:
+                assert _glob(out, t) in (before[t], after[t]), (t, _name, calls[0])
+        calls[0] += 1
+        if killed is not None and calls[0] == killed + 1:
+            raise KeyboardInterrupt  # SIGINT, SIGTERM: the process goes from here
+        seen.append(_name)
+        return _real(*args, **kw)
+
+    for (m, n), f in real.items():
+        monkeypatch.setattr(m, n, lambda *a, _real=f, _name=n, **kw: watched(*a, _real=_real, _name=_name, **kw))
+    try:
+        dataset.compact(out)
+        return True
+    except KeyboardInterrupt:
+        return False
+    finally:
+        for (m, n), f in real.items():
+            monkeypatch.setattr(m, n, f)
+
+
+def _reads_fail_at(monkeypatch, k: int) -> list[str]:
+    """The k-th Parquet read from now on fails as a process out of file descriptors does."""
+    import errno
+
+    real = pq.read_table
+    calls: list[str] = []
+
+    def read_table(source, *a, **kw):
+        calls.append(str(source))
+        if len(calls) == k + 1:
+            raise OSError(errno.EMFILE, "Too many open files", str(source))
+        return real(source, *a, **kw)
+
+    monkeypatch.setattr(pq, "read_table", read_table)
+    return calls
+
+
+@needs("pyarrow", "distributed", "rosbags")
+def test_a_read_that_fails_during_compaction_removes_nothing_and_says_so(tmp_path, monkeypatch):
+    """One simulated "too many open files" took a dataset from 4 bags to 1: an unreadable
+    summary was taken as absent, and the data no readable summary named was deleted. Now each
+    read that fails stops the compaction in one line naming the file, and every bag stays."""
+    bags = _copies(tmp_path, 4)
+    start = dataset.prepare(tmp_path / "start")
+    for bag in bags[:2]:
+        assert batch.process_bag(str(bag), str(start), defaults(), "v")["status"] == "ok"
+    dataset.compact(start)  # two committed, two pending
+    for bag in bags[2:]:
+        assert batch.process_bag(str(bag), str(start), defaults(), "v")["status"] == "ok"
+    want = dataset.plain(dataset.read_dataset(start)["windows"]).to_pylist()
+    assert len({r["bag"] for r in want}) == 4
+    k = 0
+    while True:
+        out = Path(shutil.copytree(start, tmp_path / f"emfile{k}"))
+        calls = _reads_fail_at(monkeypatch, k)
         try:
             dataset.compact(out)
-        except KeyboardInterrupt:
-            pass
-        monkeypatch.setattr(Path, "unlink", real_unlink)
+            failed = None
+        except RoughtracError as exc:
+            failed = str(exc)
+        monkeypatch.undo()
+        if len(calls) <= k:  # no read left to fail: the compaction finished
+            assert failed is None
+            break
         got = dataset.plain(dataset.read_dataset(out)["windows"]).to_pylist()
-        assert sorted(got, key=lambda r: (r["bag"], r["sequence"])) == sorted(want, key=lambda r: (r["bag"], r["sequence"]))
-    dataset.compact(out)  # whatever an interrupted one left, the next one tidies
-    assert [len(v) for v in _files(out).values()] == [1, 0, 1, 0]
-    assert pq.read_table(out / "windows").num_rows == len(want)
-    for bag in bags:  # and the bags stay done: a re-run skips them
-        assert dataset.Index.load(out).done(dataset.bag_id(bag), dataset.fingerprint(bag), dataset.params_digest(defaults(), None))
+        assert sorted(got, key=lambda r: (r["bag"], r["sequence"])) == sorted(want, key=lambda r: (r["bag"], r["sequence"])), k
+        assert failed is not None and "\n" not in failed and "Too many open files" in failed, (k, calls[k])
+        assert str(Path(calls[k]).name) in failed  # names the file it could not read
+        dataset.compact(out)  # the next one, with its reads, commits every bag
+        assert pq.read_table(out / "windows").num_rows == len(want)
+        assert dataset.read_dataset(out)["bags"].num_rows == 4
+        k += 1
+    assert k >= 6  # every file it read was a place to fail
+
+
+@needs("pyarrow", "distributed", "rosbags")
+def test_a_batch_whose_compaction_cannot_read_says_so_and_keeps_the_bags(tmp_path, monkeypatch, capsys):
+    """The CLI's side of a failed read in compaction: one line, a non-zero exit, the bags kept."""
+    bags = _copies(tmp_path, 2)
+    out = tmp_path / "ds"
+    real_compact, real_read = dataset.compact, pq.read_table
+
+    def emfile(root):
+        _reads_fail_at(monkeypatch, 1)  # the second file it reads
+        try:
+            return real_compact(root)
+        finally:
+            monkeypatch.setattr(pq, "read_table", real_read)
+
+    monkeypatch.setattr(dataset, "compact", emfile)
+    code = main(["batch", str(tmp_path / "archive"), "-o", str(out), "--workers", "1", "--no-progress"])
+    err = capsys.readouterr().err
+    monkeypatch.undo()
+    assert code != 0 and err.count("\n") == 1 and "Too many open files" in err and "nothing removed" in err, err
+    assert "Traceback" not in err
+    assert dataset.read_dataset(out)["bags"].num_rows == 2  # pending, not lost
+    assert main(["batch", str(tmp_path / "archive"), "-o", str(out), "--workers", "1", "--no-progress"]) == 0
+    assert _files(out)["windows"] == [dataset.PART] and pq.read_table(out / "bags").num_rows == len(bags)
 
 
 @needs("pyarrow", "distributed", "rosbags")

@@ -14,12 +14,17 @@ EXIT_INTERRUPTED = 130  # as a shell reports a command stopped by Ctrl-C
 def cmd_batch(args: argparse.Namespace) -> int:
     """``roughtrac batch BAG_OR_DIR… -o OUT``."""
     from ..extras import require
+    from . import _say
     from .bags import warn
 
+    def error(message: str) -> None:
+        _say("error", message)
+
     require("fleet", "roughtrac batch")
-    from ..fleet.batch import run_batch
+    from ..fleet.batch import NotCommitted, run_batch
 
     values = params_from(args, warn)
+    not_committed = None
     try:
         outcomes = run_batch(args.paths, args.out, values, scheduler=args.scheduler,
                              workers=int(args.workers) if args.workers else None, vehicle_file=args.vehicle, force=args.force,
@@ -27,17 +32,22 @@ def cmd_batch(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         warn(f"batch stopped: the bags done are in {args.out} and a rerun skips them; the others are replayed then")
         return EXIT_INTERRUPTED
+    except NotCommitted as exc:
+        outcomes, not_committed = exc.outcomes, str(exc)
     counts = {status: sum(o["status"] == status for o in outcomes) for status in ("ok", "skipped", "failed")}
     summary = {"out": args.out, "bags": len(outcomes), **counts, "windows": sum(o["windows"] for o in outcomes),
                "messages": sum(o["messages"] for o in outcomes),
                "failures": [{"bag": o["bag"], "error": o["error"]} for o in outcomes if o["status"] == "failed"]}
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(json.dumps(summary | {"committed": not_committed is None}, indent=2))
     else:
         print(f"{args.out}: {len(outcomes)} bags, {counts['ok']} replayed, {counts['skipped']} already done, "
               f"{counts['failed']} failed; {summary['windows']} windows from {summary['messages']} messages")
         for f in summary["failures"]:
             print(f"  failed: {f['bag']}: {f['error']}")
+    if not_committed is not None:
+        error(not_committed)
+        return 1
     return 1 if counts["failed"] else 0  # the others are complete; the failures table says why
 
 

@@ -99,20 +99,18 @@ def process_bag(bag: str, out: str, values: dict[str, Any], vehicle: str, vehicl
         if not force and dataset.done(root, ident, fp, params):
             return {"bag": bag, "status": "skipped", "messages": 0, "seconds": 0.0, "windows": 0}
         rows, states, summary = bag_rows(bag, values, vehicle, vehicle_file)
+        run = dataset.new_run()  # a reader believes the summary only beside its own run's rows
         for row in rows + states:
-            row["bag_id"] = ident
-        summary |= {"bag_id": ident, "fingerprint": fp, "params": params, "roughtrac": __version__}
+            row |= {"bag_id": ident, "run": run}
+        summary |= {"bag_id": ident, "fingerprint": fp, "params": params, "roughtrac": __version__, "run": run}
         summary |= dataset.param_values(values)
         if reports:
             _report(bag, root, ident, values, vehicle_file)
         for table, table_rows in (("windows", rows), ("vehicles", states)):
-            name = f"{ident}.parquet" if table_rows else ""
             if table_rows:
                 dataset.write_table(root, table, ident, table_rows)
             else:
                 dataset.remove(root, table, ident)
-            # which files this summary describes, by their digests: a reader believes nothing else
-            summary |= {f"{table}_file": name, f"{table}_digest": dataset.file_digest(root, table, name)}
         summary["written"] = dataset.now_ns()
         dataset.write_table(root, "bags", ident, [summary])  # last: the bag is done
         dataset.remove(root, "failures", ident)
@@ -209,6 +207,15 @@ def client_for(scheduler: str | None, workers: int | None) -> tuple[Any, Callabl
     return client, close
 
 
+class NotCommitted(RoughtracError):
+    """The batch's bags are done but could not be committed (a file could not be read): they stay
+    pending, nothing was removed, and the next batch commits them."""
+
+    def __init__(self, message: str, outcomes: list[dict[str, Any]]) -> None:
+        super().__init__(message)
+        self.outcomes = outcomes
+
+
 def run_batch(paths: list[str], out: str, values: dict[str, Any], scheduler: str | None = None, workers: int | None = None,
               vehicle_file: str | None = None, force: bool = False, reports: bool = False,
               progress: bool | None = None, task: Callable[..., dict[str, Any]] | None = None,
@@ -234,7 +241,7 @@ def run_batch(paths: list[str], out: str, values: dict[str, Any], scheduler: str
     previous = _terminate_as_interrupt()
     try:
         root = dataset.prepare(out)
-        index = dataset.Index.load(root)  # once: a compacted bag's summary is in a part file
+        index = dataset.Index.load(root)  # once: a committed bag's summary is in the bags part
         futures = []
         for bag in bags:
             if not force and _compacted_and_done(index, bag, values, vehicle):
@@ -249,7 +256,11 @@ def run_batch(paths: list[str], out: str, values: dict[str, Any], scheduler: str
             outcome = future.result()
             outcomes.append(outcome)
             bar.update(outcome)
-        dataset.compact(root)  # the bags' small files into one part per table
+        try:
+            dataset.compact(root)  # the bags' pending files committed, one file per table
+        except dataset.ReadError as exc:
+            raise NotCommitted(f"{exc}: nothing removed, the batch's bags are kept, pending; run the batch again "
+                               "to commit them", sorted(outcomes, key=lambda o: o["bag"])) from None
     finally:
         bar.close()
         close()
@@ -264,8 +275,7 @@ def _compacted_and_done(index: dataset.Index, bag: Path, values: dict[str, Any],
     from .rows import vehicle_for
 
     ident = dataset.bag_id(bag)
-    row = index.summaries.get(ident)
-    if row is None or not row["windows_file"].startswith(dataset.PART):
+    if index.source.get(ident) != dataset.COMMITTED or ident not in index.summaries:
         return False
     try:
         params = dataset.params_digest(values, vehicle_for(bag, vehicle_file))

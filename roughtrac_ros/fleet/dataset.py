@@ -1,19 +1,21 @@
 """A batch dataset on disk (one folder, readable as Parquet by pyarrow, pandas, polars, DuckDB):
 
-    OUT/roughtrac-batch.json   what made it (format, roughtrac version)
-    OUT/windows/               one row per window of each wheel
-    OUT/vehicles/              one row per vehicle state (bags replayed as a vehicle)
-    OUT/bags/                  one summary row per bag, with the parameters it was replayed with
-    OUT/failures/              a bag that could not be replayed, with its one-line reason
+    OUT/roughtrac-batch.json   what made it: format, a digest of its columns, roughtrac version
+    OUT/windows/part-0.parquet one row per window of each wheel
+    OUT/vehicles/part-0.parquet one row per vehicle state (bags replayed as a vehicle)
+    OUT/bags/part-0.parquet    one summary row per bag, with the parameters it was replayed with
+    OUT/failures/part-0.parquet a bag that could not be replayed, with its one-line reason
+    OUT/.pending/<table>/      a batch's per-bag files, not yet committed
 
-A bag's replay first writes ``<table>/<bag id>.parquet`` files, its summary last: the summary
-marks the bag done and names, with their SHA-256, the windows and vehicles files it describes.
-At the end of a batch the per-bag files are compacted into one ``part-*.parquet`` per table, so
-10 000 bags do not leave 40 000 small files. Every file is written under a temporary name and
-renamed into place, and a summary is believed only if the files it names have its digests: an
-interrupted batch (or compaction) leaves whole bags only, and a bag with no believable summary
-is replayed by the next run. Each table folder holds ``_schema.parquet``, no rows and every
-column, so a glob over an empty table still reads.
+Each table folder holds one file, ``part-0.parquet``, every row of the table once (no rows, all
+columns, in a new dataset). A bag's replay writes ``.pending/<table>/<bag id>.parquet`` files, its
+summary last; the summary and the bag's windows and vehicle rows carry the replay's ``run`` id,
+and a summary is believed only where the rows of its run are there, as many as it counts. At the
+end of a batch (``compact``) the current rows, committed and pending, are written into a new
+``part-0.parquet`` per table under a temporary name and renamed over the old one: one atomic
+step, so a plain glob of a table folder sees the table before or after, never both, and never a
+pending file (outside the folder). Only then are the pending files removed. Every file read for
+this must read: a read error stops it, nothing removed, nothing taken as absent.
 
 Columns: a missing value is null (not NaN); ``stamp``, ``log_time`` and ``written`` are UTC
 timestamps [ns] (ROS time); every column's unit is in its field metadata (``unit``) and, for
@@ -30,7 +32,6 @@ import os
 import re
 import time
 import uuid
-from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,11 +39,13 @@ from typing import Any
 from ..graph.config import ALL as PARAMETERS
 from ..model.errors import RoughtracError
 
-FORMAT = "roughtrac-batch 2"
+# The format names the columns and the files: a change to either is a new format (the schema's
+# digest, schema_digest(), is tied to it in test_fleet.py and recorded in each dataset's marker).
+FORMAT = "roughtrac-batch 3"
 MARKER = "roughtrac-batch.json"
 TABLES = ("windows", "vehicles", "bags", "failures")
-SCHEMA_FILE = "_schema.parquet"
-PART = "part-"
+PART = "part-0.parquet"  # a table's one committed file
+PENDING = ".pending"  # per-bag files of a batch, outside every table folder's glob until committed
 PARAM = "param_"  # prefix of a parameter's column in bags
 
 # (name, kind, unit): kind is str, int, float, time (UTC timestamp [ns]) or bool
@@ -55,13 +58,13 @@ _WINDOW = (
     ("eta", "float", "1"), ("eta_n", "float", "1"), ("measured_dbp_mean", "float", "N"), ("measured_dbp_std", "float", "N"),
     ("measured_eta", "float", "1"), ("measured_eta_n", "float", "1"), ("validity", "str", ""),
     ("validity_reasons", "str", ""), ("lift_off_probability", "float", "1"), ("dbp_std_nonlinear", "float", "N"),
-    ("advised_slip", "float", "1"), ("advised_pressure", "float", "Pa"),
+    ("advised_slip", "float", "1"), ("advised_pressure", "float", "Pa"), ("run", "str", ""),
 )
 _VEHICLE = (
     ("bag", "str", ""), ("bag_id", "str", ""), ("vehicle", "str", ""), ("vehicle_name", "str", ""), ("sequence", "int", "1"),
     ("stamp", "time", "ns"), ("log_time", "time", "ns"), ("eta_n", "float", "1"), ("eta", "float", "1"),
     ("power_out", "float", "W"), ("power_in", "float", "W"), ("driven_wheels", "int", "1"), ("speed", "float", "m/s"),
-    ("validity", "str", ""),
+    ("validity", "str", ""), ("run", "str", ""),
 )
 _BAG = (
     ("bag", "str", ""), ("bag_id", "str", ""), ("vehicle", "str", ""), ("windows", "int", "1"), ("wheels", "int", "1"),
@@ -71,8 +74,7 @@ _BAG = (
     ("vehicle_eta_n_mean", "float", "1"), ("iri_mean", "float", "m/km"), ("invalid_share", "float", "1"),
     ("pressure_mean", "float", "Pa"), ("speed_mean", "float", "m/s"), ("integrity_warning", "str", ""),
     ("mount", "str", ""), ("fingerprint", "str", ""), ("params", "str", ""), ("roughtrac", "str", ""),
-    ("windows_file", "str", ""), ("windows_digest", "str", ""), ("vehicles_file", "str", ""),
-    ("vehicles_digest", "str", ""), ("written", "time", "ns"),
+    ("run", "str", ""), ("written", "time", "ns"),
 )
 _FAILURE = (("bag", "str", ""), ("bag_id", "str", ""), ("vehicle", "str", ""), ("error", "str", ""), ("written", "time", "ns"))
 
@@ -104,6 +106,12 @@ def param_values(values: dict[str, Any]) -> dict[str, Any]:
             v = values.get(name[len(PARAM):])
             out[name] = ", ".join(map(str, v)) if isinstance(v, (list, tuple)) else v
     return out
+
+
+def schema_digest() -> str:
+    """A digest of every table's column names and kinds, in order: what a reader's glob depends on."""
+    text = json.dumps({t: [[name, kind] for name, kind, _ in COLUMNS[t]] for t in TABLES})
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def schema(table: str) -> Any:
@@ -168,7 +176,8 @@ def params_digest(values: dict[str, Any], vehicle_file: str | None) -> str:
 
 
 def check_output(out: str | Path) -> Path:
-    """Refuse ``out`` unless it is new, an empty folder, or a dataset of this format (creating nothing)."""
+    """Refuse ``out`` unless it is new, an empty folder, or a dataset of this format and columns
+    (creating nothing)."""
     root = Path(out)
     if root.exists():
         if not root.is_dir():
@@ -179,27 +188,37 @@ def check_output(out: str | Path) -> Path:
                                  "give a new or empty folder, or an earlier batch's")
         if marker.exists():
             try:
-                made = json.loads(marker.read_text()).get("format")
-            except (OSError, ValueError, AttributeError):
-                made = None
-            if made != FORMAT:
-                raise RoughtracError(f"batch output {root} is a dataset of format {made!r}, not {FORMAT!r}: "
-                                     "give a new folder (its columns changed)")
+                made = json.loads(marker.read_text())
+                made = made if isinstance(made, dict) else {}
+            except (OSError, ValueError) as exc:
+                raise RoughtracError(f"cannot read {marker}: {exc}") from None
+            if made.get("format") != FORMAT:
+                raise RoughtracError(
+                    f"{root} is a dataset of format {made.get('format')!r} (roughtrac {made.get('roughtrac', '?')}); "
+                    f"this roughtrac reads and writes {FORMAT!r} only, whose columns and files differ: "
+                    "batch the bags into a new folder (or read it with the roughtrac that wrote it)")
+            if made.get("schema") != schema_digest():
+                raise RoughtracError(
+                    f"{root} is a {FORMAT!r} dataset with other columns (schema {made.get('schema')!r}, this "
+                    f"roughtrac's {schema_digest()!r}, roughtrac {made.get('roughtrac', '?')} wrote it): "
+                    "batch the bags into a new folder")
     return root
 
 
 def prepare(out: str | Path) -> Path:
-    """Create (or check) the dataset folder ``out``, each table with its schema file."""
+    """Create (or check) the dataset folder ``out``: each table with its (empty) committed file."""
     from .. import __version__
 
     root = check_output(out)
     marker = root / MARKER
+    new = not marker.exists()
     for table in TABLES:
         (root / table).mkdir(parents=True, exist_ok=True)
-        if not (root / table / SCHEMA_FILE).exists():
-            _write_arrow(root / table / SCHEMA_FILE, _arrow(table, []))
-    if not marker.exists():
-        _write_bytes(marker, json.dumps({"format": FORMAT, "roughtrac": __version__}).encode())
+        (root / PENDING / table).mkdir(parents=True, exist_ok=True)
+        if new:  # in an existing dataset a missing part is damage, said when read, never replaced by an empty one
+            _write_arrow(root / table / PART, _arrow(table, []))
+    if new:  # last: a folder becomes a dataset once its tables are there
+        _write_bytes(marker, json.dumps({"format": FORMAT, "schema": schema_digest(), "roughtrac": __version__}).encode())
     return root
 
 
@@ -209,6 +228,7 @@ def is_dataset(path: str | Path) -> bool:
 
 
 def _temporary(target: Path) -> Path:
+    # a leading dot and no .parquet ending: outside every reader's glob of the folder
     return target.with_name(f".{target.name}.{uuid.uuid4().hex}.tmp")
 
 
@@ -235,24 +255,25 @@ def _write_arrow(target: Path, table: Any) -> Path:
     return target
 
 
+def pending(root: Path, table: str, ident: str) -> Path:
+    """A bag's own file of ``table``, before it is committed."""
+    return root / PENDING / table / f"{ident}.parquet"
+
+
 def write_table(root: Path, table: str, ident: str, rows: list[dict[str, Any]]) -> Path:
-    """Write ``rows`` as ``root/table/ident.parquet``, atomically (temporary name, then rename)."""
-    return _write_arrow(root / table / f"{ident}.parquet", _arrow(table, rows))
+    """Write ``rows`` as the bag ``ident``'s pending file of ``table``, atomically (temporary
+    name, then rename)."""
+    return _write_arrow(pending(root, table, ident), _arrow(table, rows))
 
 
 def remove(root: Path, table: str, ident: str) -> None:
-    """Drop a bag's own file of ``table`` (an old result once it fails)."""
-    path = root / table / f"{ident}.parquet"
-    if path.exists():
-        path.unlink()
+    """Drop a bag's own pending file of ``table`` (an old result once it fails)."""
+    pending(root, table, ident).unlink(missing_ok=True)
 
 
-def file_digest(root: Path, table: str, name: str) -> str:
-    """SHA-256 of ``root/table/name`` ('' if there is none)."""
-    from ..outputs import file_digest as digest
-
-    path = root / table / name
-    return digest(path) if name and path.is_file() else ""
+def new_run() -> str:
+    """An id for one replay of a bag, in its summary and each of its rows."""
+    return uuid.uuid4().hex
 
 
 def now_ns() -> int:
@@ -271,63 +292,102 @@ def plain(table: Any) -> Any:
     return table
 
 
-def _rows(path: Path) -> list[dict[str, Any]]:
+class ReadError(RoughtracError):
+    """A dataset file that exists (or must) and could not be read: what depends on it waits."""
+
+
+def _read(path: Path, table: str, columns: list[str] | None = None) -> Any:
+    """``path`` as ``table``'s schema (or its ``columns``); any failure is a ReadError, never an
+    empty table."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
+    want = schema(table)
     try:
-        return list(plain(pq.read_table(path)).to_pylist())
-    except Exception:
-        return []  # unreadable: as if absent (its bags are replayed again)
+        got = pq.read_table(path, columns=columns)
+        return got.cast(pa.schema([want.field(n) for n in got.schema.names])) if columns else got.cast(want)
+    except (OSError, ValueError, pa.ArrowException) as exc:
+        raise ReadError(f"cannot read {path}: {str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__}") from None
+
+
+def _listing(folder: Path) -> list[Path]:
+    """The bags' pending files in ``folder``; a folder that cannot be listed is a ReadError."""
+    try:
+        names = os.listdir(folder)
+    except FileNotFoundError:
+        return []
+    except OSError as exc:
+        raise ReadError(f"cannot list {folder}: {exc}") from None
+    return sorted(folder / n for n in names if n.endswith(".parquet") and not n.startswith("."))
+
+
+def _runs(table: Any) -> dict[tuple[str, str], int]:
+    """How many rows of each (bag id, run) ``table`` holds."""
+    out: dict[tuple[str, str], int] = {}
+    for key in zip(table.column("bag_id").to_pylist(), table.column("run").to_pylist()):
+        out[key] = out.get(key, 0) + 1
+    return out
 
 
 def _stamp(value: Any) -> int:
     """A ``written`` cell (integer ns, see ``plain``); 0 if missing."""
-    if value is None:
-        return 0
-    return int(value)
+    return 0 if value is None else int(value)
 
 
-def _newer(row: dict[str, Any], file: str, old: tuple[dict[str, Any], str] | None) -> bool:
-    """Whether ``row`` (from ``file``) replaces ``old``: written later; on a tie (a compaction
-    that did not finish removing what it merged) a part over a bag's own file, a later part
-    over an earlier one."""
-    if old is None:
-        return True
-    key = (_stamp(row["written"]), file.startswith(PART), file)
-    return key > (_stamp(old[0]["written"]), old[1].startswith(PART), old[1])
+COUNTS = {"windows": "windows", "vehicles": "vehicle_states"}  # a data table → its summary's count of rows
+
+
+def _vouched(row: dict[str, Any], runs: dict[str, dict[tuple[str, str], int]]) -> bool:
+    """Whether the rows of a summary's run are there, as many as it counts (``runs``: the counts
+    of rows per (bag id, run) in the file(s) its rows would be in, per data table)."""
+    return all(runs[t].get((row["bag_id"], row["run"]), 0) == (row[c] or 0) for t, c in COUNTS.items())
+
+
+COMMITTED, STAGED = "committed", "pending"
 
 
 @dataclass
 class Index:
-    """The believable state of a dataset: each bag's newest summary (its windows and vehicles
-    files there with its digests) or failure, whichever was written last, and the file it is in."""
+    """The believable state of a dataset: each bag's newest believable summary, or its failure
+    if that was written later; where that row is (committed or pending); and the pending files
+    it read (the ones a compaction may remove once it committed them)."""
 
     summaries: dict[str, dict[str, Any]]
     failures: dict[str, dict[str, Any]]
-    source: dict[tuple[str, str], str]  # (table, bag id) → the file its current row is in
-    singles: dict[str, set[str]]  # table → bag ids with their own (uncompacted) file
+    source: dict[str, str]  # bag id → COMMITTED or STAGED
+    files: list[Path]
 
     @classmethod
     def load(cls, root: Path) -> Index:
-        digests: dict[tuple[str, str], str] = {}  # a part file is hashed once, however many bags it holds
+        """Read every file the state depends on: a file that fails to read is a ReadError (never
+        taken as absent, which would lose its bags)."""
+        best: dict[str, tuple[tuple[int, bool, bool], str, dict[str, Any], str]] = {}
 
-        found: dict[str, dict[str, tuple[dict[str, Any], str]]] = {"bags": {}, "failures": {}}
-        for table, best in found.items():
-            for path in _files(root, table):
-                for row in _rows(path):
-                    if "bag_id" not in row or (table == "bags" and not _vouched(root, row, digests)):
-                        continue
-                    if _newer(row, path.name, best.get(row["bag_id"])):
-                        best[row["bag_id"]] = (row, path.name)
-        for ident in set(found["bags"]) & set(found["failures"]):  # the later of the two holds
-            if _stamp(found["failures"][ident][0]["written"]) > _stamp(found["bags"][ident][0]["written"]):
-                del found["bags"][ident]
-            else:
-                del found["failures"][ident]
-        source = {(t, i): f for t, best in found.items() for i, (_, f) in best.items()}
-        singles = {t: {p.stem for p in _files(root, t) if not p.name.startswith(PART)} for t in TABLES}
-        return cls({i: r for i, (r, _) in found["bags"].items()}, {i: r for i, (r, _) in found["failures"].items()},
-                   source, singles)
+        def offer(row: dict[str, Any], kind: str, where: str) -> None:
+            # later wins; on a tie a summary over a failure, a committed row over its pending copy
+            key = (_stamp(row["written"]), kind == "bags", where == COMMITTED)
+            if row["bag_id"] not in best or key > best[row["bag_id"]][0]:
+                best[row["bag_id"]] = (key, kind, row, where)
+
+        committed = {t: _runs(_read(root / t / PART, t, ["bag_id", "run"])) for t in COUNTS}
+        for row in plain(_read(root / "bags" / PART, "bags")).to_pylist():
+            if _vouched(row, committed):
+                offer(row, "bags", COMMITTED)
+        for row in plain(_read(root / "failures" / PART, "failures")).to_pylist():
+            offer(row, "failures", COMMITTED)
+        files = {t: _listing(root / PENDING / t) for t in TABLES}
+        staged = {t: {p.stem: _runs(_read(p, t, ["bag_id", "run"])) for p in files[t]} for t in COUNTS}
+        for path in files["bags"]:
+            for row in plain(_read(path, "bags")).to_pylist():
+                if _vouched(row, {t: staged[t].get(path.stem, {}) for t in COUNTS}):
+                    offer(row, "bags", STAGED)
+        for path in files["failures"]:
+            for row in plain(_read(path, "failures")).to_pylist():
+                offer(row, "failures", STAGED)
+        chosen = {i: (kind, row, where) for i, (_, kind, row, where) in best.items()}
+        return cls({i: r for i, (k, r, _) in chosen.items() if k == "bags"},
+                   {i: r for i, (k, r, _) in chosen.items() if k == "failures"},
+                   {i: w for i, (_, _, w) in chosen.items()}, [p for t in TABLES for p in files[t]])
 
     def done(self, ident: str, fp: str, params: str) -> bool:
         """Whether the bag ``ident`` is in the dataset, from the same files and parameters."""
@@ -335,129 +395,78 @@ class Index:
         return row is not None and bool(row["fingerprint"] == fp and row["params"] == params)
 
 
-def _files(root: Path, table: str) -> Iterable[Path]:
-    return sorted(p for p in (root / table).glob("*.parquet") if p.name != SCHEMA_FILE)
-
-
 def done(root: Path, ident: str, fp: str, params: str) -> bool:
-    """Whether the bag ``ident``'s own summary (not yet compacted) says it is done, from the same
-    files and parameters; a compacted bag is found by ``Index``."""
-    path = root / "bags" / f"{ident}.parquet"
+    """Whether the bag ``ident``'s own pending summary says it is done, from the same files and
+    parameters (a committed bag is found by ``Index``). A file that cannot be read is "not done":
+    the bag is replayed, which rewrites its own pending files only."""
+    path = pending(root, "bags", ident)
     if not path.exists():
         return False
-    rows = _rows(path)
-    if len(rows) != 1:
+    try:
+        rows = plain(_read(path, "bags")).to_pylist()
+        runs = {t: _runs(_read(pending(root, t, ident), t, ["bag_id", "run"])) if pending(root, t, ident).exists() else {}
+                for t in COUNTS}
+    except ReadError:
         return False
-    row = rows[0]
-    return _vouched(root, row, {}) and bool(row["fingerprint"] == fp and row["params"] == params)
+    return len(rows) == 1 and _vouched(rows[0], runs) and bool(rows[0]["fingerprint"] == fp and rows[0]["params"] == params)
 
 
-def _vouched(root: Path, row: dict[str, Any], digests: dict[tuple[str, str], str]) -> bool:
-    """Whether the files a summary ``row`` names are there with its digests (``digests``: those
-    already computed, by (table, file))."""
-    for table in ("windows", "vehicles"):
-        name = row.get(f"{table}_file") or ""
-        if name and (table, name) not in digests:
-            digests[(table, name)] = file_digest(root, table, name)
-        if (row.get(f"{table}_digest") or "") != (digests[(table, name)] if name else ""):
-            return False
-    return True
+def _key(table: Any) -> Any:
+    import pyarrow.compute as pc
+
+    return pc.binary_join_element_wise(table["bag_id"], table["run"], "\x00")
 
 
-def _select(root: Path, table: str, by_file: dict[str, list[str]]) -> Any:
-    """The rows of ``table`` of the given bags, each from the file its summary names."""
+def _current(root: Path, index: Index, read: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Every table as it is now: the rows of each bag's current summary, from where it is
+    (the committed part, or the bag's pending files), bags in order, each bag's rows as written
+    (``read``: filled with the committed data parts it read)."""
     import pyarrow as pa
     import pyarrow.compute as pc
-    import pyarrow.parquet as pq
 
-    parts = []
-    for name in sorted(by_file):
-        t = pq.read_table(root / table / name)
-        parts.append(t.filter(pc.is_in(t["bag_id"], value_set=pa.array(by_file[name]))))
-    return pa.concat_tables(parts).cast(schema(table)) if parts else schema(table).empty_table()
-
-
-def _by_file(rows: Iterable[dict[str, Any]], table: str) -> dict[str, list[str]]:
-    out: dict[str, list[str]] = {}
-    for r in rows:
-        if r[f"{table}_file"]:
-            out.setdefault(r[f"{table}_file"], []).append(r["bag_id"])
+    out: dict[str, Any] = {}
+    read = {} if read is None else read
+    for table in COUNTS:
+        committed = {f"{i}\x00{r['run']}" for i, r in index.summaries.items() if index.source[i] == COMMITTED}
+        part = read[table] = _read(root / table / PART, table)
+        parts = [part.filter(pc.is_in(_key(part), value_set=pa.array(sorted(committed), pa.string())))]
+        for ident, row in sorted(index.summaries.items()):
+            path = pending(root, table, ident)
+            if index.source[ident] == STAGED and row[COUNTS[table]]:
+                t = _read(path, table)
+                parts.append(t.filter(pc.equal(_key(t), f"{ident}\x00{row['run']}")))
+        merged = pa.concat_tables(parts)
+        out[table] = merged.take(pc.sort_indices(merged, [("bag_id", "ascending")]))  # stable: a bag's own order kept
+    out["bags"] = _arrow("bags", [index.summaries[i] for i in sorted(index.summaries)])
+    out["failures"] = _arrow("failures", [index.failures[i] for i in sorted(index.failures)])
     return out
 
 
 def compact(root: Path) -> int:
-    """Merge the per-bag files into one part per table; how many bags the new part holds.
-
-    Normally only the bags' own files are merged. When a part holds a row that is no longer a
-    bag's newest (the bag was replayed again, or failed since), every current row of that table
-    (summaries with their data, or failures) is rewritten into the new part and the old parts
-    go, so a plain glob over a folder never counts a bag twice. Files no summary vouches for (an
-    interrupted replay's) are removed. Crash-safe: the new part is written first (data, then the
-    summaries naming it), and only then is anything removed, so every moment holds one
-    believable copy of each bag at least."""
-    import pyarrow as pa
-
+    """Commit the pending files: each table's current rows into a new ``part-0.parquet``, each
+    replacing the old one in one rename; then the pending files read go. How many bags were
+    committed. Every file is read first, and a read error (ReadError) stops it before anything
+    is written or removed; a crash at any step leaves each table's part whole (old or new) and
+    the pending files that were not yet committed everywhere, so nothing is lost or doubled."""
+    if not any(_listing(root / PENDING / t) for t in TABLES):
+        return 0  # nothing to commit: nothing read, nothing written
     index = Index.load(root)
-    parts = {t: sorted(p.name for p in _files(root, t) if p.name.startswith(PART)) for t in TABLES}
-    # A part is stale when it holds a row that is not its bag's current one.
-    stale = {t: any(index.source.get((t, r.get("bag_id", ""))) != name for name in parts[t] for r in _rows(root / t / name))
-             for t in ("bags", "failures")}
-    if stale["bags"]:
-        take = sorted(index.summaries)
-    else:
-        take = sorted(i for i in index.singles["bags"] if index.source.get(("bags", i)) == f"{i}.parquet")
-    if stale["failures"]:
-        failed = sorted(index.failures)
-    else:
-        failed = sorted(i for i in index.singles["failures"] if index.source.get(("failures", i)) == f"{i}.parquet")
-    if len(take) + len(failed) < 2 and not any(stale.values()):
-        take, failed = [], []  # nothing worth a part; what an interrupted compaction left is still tidied
-    part = f"{PART}{time.time_ns()}-{uuid.uuid4().hex[:8]}.parquet"
-    summaries = [dict(index.summaries[i]) for i in take]
-    for table in ("windows", "vehicles"):
-        by_file = _by_file(summaries, table)
-        if by_file:
-            _write_arrow(root / table / part, _select(root, table, by_file))
-        digest = file_digest(root, table, part)
-        for row in summaries:
-            if row[f"{table}_file"]:
-                row[f"{table}_file"], row[f"{table}_digest"] = part, digest
-    if summaries:
-        _write_arrow(root / "bags" / part, pa.Table.from_pylist(summaries, schema=schema("bags")))
-    if failed:
-        rows = [index.failures[i] for i in failed]
-        _write_arrow(root / "failures" / part, pa.Table.from_pylist(rows, schema=schema("failures")))
-    # The new part is whole: now what it replaces goes, summaries before the data they name.
-    named = {(t, r[f"{t}_file"]) for r in summaries + [r for i, r in index.summaries.items() if i not in take]
-             for t in ("windows", "vehicles") if r[f"{t}_file"]}
-    for table in ("bags", "failures", "windows", "vehicles"):
-        for path in _files(root, table):
-            if path.name == part:
-                continue
-            if path.name.startswith(PART) and table in ("bags", "failures"):
-                if stale[table]:
-                    path.unlink()  # every current row of it is in the new part
-            elif table in ("bags", "failures"):
-                if path.stem in (take if table == "bags" else failed) or index.source.get((table, path.stem)) != path.name:
-                    path.unlink()  # compacted, or not the bag's current row
-            elif (table, path.name) not in named:
-                path.unlink()  # superseded, compacted, or no summary vouches for it
-    return len(take) + len(failed)
+    parts: dict[str, Any] = {}
+    tables = _current(root, index, parts)
+    for table in ("windows", "vehicles", "bags", "failures"):  # the data before the summaries that count it
+        old = parts[table] if table in parts else _read(root / table / PART, table)
+        if not tables[table].equals(old):  # a table that did not change keeps its file
+            _write_arrow(root / table / PART, tables[table])
+    for path in index.files:  # each was read, and what it holds is committed or superseded
+        path.unlink(missing_ok=True)
+    return sum(w == STAGED for w in index.source.values())
 
 
 def read_dataset(out: str | Path) -> dict[str, Any]:
-    """The dataset's tables (pyarrow Tables): each bag's believable summary, its windows and
-    vehicle rows, and the bags whose last replay failed."""
-    import pyarrow as pa
-
+    """The dataset's tables (pyarrow Tables), committed and pending: each bag's believable
+    summary, its windows and vehicle rows, and the bags whose last replay failed."""
     root = Path(out)
     if not is_dataset(root):
         raise RoughtracError(f"{root} is not a roughtrac batch dataset (no {MARKER})")
     check_output(root)
-    index = Index.load(root)
-    rows = sorted(index.summaries.values(), key=lambda r: r["bag_id"])
-    failures = sorted(index.failures.values(), key=lambda r: r["bag_id"])
-    return {"windows": _select(root, "windows", _by_file(rows, "windows")),
-            "vehicles": _select(root, "vehicles", _by_file(rows, "vehicles")),
-            "bags": pa.Table.from_pylist(rows, schema=schema("bags")),
-            "failures": pa.Table.from_pylist(failures, schema=schema("failures"))}
+    return _current(root, Index.load(root))
