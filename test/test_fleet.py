@@ -441,31 +441,89 @@ def test_a_symlink_loop_in_an_archive_is_that_entry_failing_and_the_rest_replaye
         batch.find_bags([str(archive / "self.db3")])  # given by name: a bad command, in one line
 
 
-@needs("pyarrow", "distributed", "rosbags")
-def test_sigterm_stops_a_batch_cleanly_keeping_the_bags_done(tmp_path):
-    """SIGTERM ended batch by the signal with leaked-semaphore warnings; it now stops as Ctrl-C
-    does: exit 130, one line, the cluster closed, the dataset whole and resumable."""
-    import signal
-
+def _stopped_batch(tmp_path: Path, signals: list[int], group: bool) -> tuple[int, str, Path, Path]:
+    """A batch of 8 bags on one worker, sent ``signals`` (0.3 s apart) once its first bag is done:
+    to its process, or (``group``) to its process group, as a terminal's Ctrl-C reaches the
+    workers too. Its exit status, stderr, archive and dataset."""
     archive = tmp_path / "archive"
     archive.mkdir()
     for i in range(8):
         shutil.copytree(BAGS / "rough1_34kPa_3mps", archive / f"run{i:02d}")
     out = tmp_path / "ds"
     proc = subprocess.Popen([sys.executable, "-m", "roughtrac_ros.cli", "batch", str(archive), "-o", str(out), "--workers", "1",
-                             "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=group)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list((out / dataset.PENDING / "bags").glob("run*.parquet")) and proc.poll() is None:
         time.sleep(0.1)
     assert proc.poll() is None, proc.communicate()
-    proc.send_signal(signal.SIGTERM)
+    for k, signum in enumerate(signals):
+        if k:
+            time.sleep(0.3)
+        os.killpg(proc.pid, signum) if group else proc.send_signal(signum)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
-    assert "leaked" not in err and "Traceback" not in err and "batch stopped" in err, err
+    return proc.returncode, err, archive, out
+
+
+def _stopped_cleanly(code: int, err: str, archive: Path, out: Path, rerun: bool = True) -> None:
+    """Exit 130 and one line on stderr, nothing else (it needs quiet: a traceback from Dask, or a
+    warning about a port, fails it); the bags done kept, and a rerun skips exactly those (run, or
+    asked of each bag's task by its own rule)."""
+    assert code == 130, err
+    assert err.splitlines() == [f"roughtrac: warning: batch stopped: the bags done are in {out} and a rerun skips them; "
+                                "the others are replayed then"], err
     done = dataset.read_dataset(out)["bags"].num_rows
     assert 1 <= done < 8  # stopped mid-batch
-    again = batch.run_batch([str(archive)], str(out), defaults(), workers=1)
-    assert sum(o["status"] == "skipped" for o in again) == done and all(o["status"] != "failed" for o in again)
+    if rerun:
+        again = batch.run_batch([str(archive)], str(out), defaults(), workers=1)
+        assert sum(o["status"] == "skipped" for o in again) == done and all(o["status"] != "failed" for o in again)
+    else:
+        params = dataset.params_digest(defaults(), None)
+        assert sum(dataset.done(out, dataset.bag_id(b), dataset.fingerprint(b), params) for b in archive.iterdir()) == done
+
+
+@needs("pyarrow", "distributed", "rosbags")
+def test_sigterm_stops_a_batch_cleanly_keeping_the_bags_done(tmp_path):
+    """SIGTERM ended batch by the signal with leaked-semaphore warnings, then (under load) with
+    Dask's tracebacks: KeyboardInterrupt raised inside Dask's own calls. It now stops as Ctrl-C
+    does, at the batch's next look: exit 130, one line, the cluster closed, the dataset whole
+    and resumable. This test needs quiet (see _stopped_cleanly); its cluster takes free ports."""
+    import signal
+
+    _stopped_cleanly(*_stopped_batch(tmp_path, [signal.SIGTERM], group=False))
+
+
+@needs("pyarrow", "distributed", "rosbags")
+def test_a_second_ctrl_c_stops_a_batch_as_cleanly_as_one(tmp_path):
+    """Ctrl-C twice, to the whole process group as a terminal sends it: one line, exit 130, no
+    traceback from the batch or its workers."""
+    import signal
+
+    _stopped_cleanly(*_stopped_batch(tmp_path, [signal.SIGINT, signal.SIGINT], group=True), rerun=False)
+
+
+@needs("pyarrow", "distributed", "rosbags")
+def test_a_local_cluster_takes_free_ports_only_its_dashboard_off():
+    """"Port 8787 is already in use" beside a flaky test: the local cluster's scheduler started
+    its HTTP server on Dask's dashboard port even with the dashboard off, and warned when another
+    process had it."""
+    import warnings
+
+    with socket.socket() as busy:
+        try:  # another process's 8787, as on the day the test failed (if it is not already taken)
+            busy.bind(("127.0.0.1", 8787))
+            busy.listen()
+        except OSError:
+            pass
+        with warnings.catch_warnings(record=True) as said:
+            warnings.simplefilter("always")
+            client, close = batch.client_for(None, 1)
+        try:
+            scheduler = client.cluster.scheduler
+            assert not [w for w in said if "already in use" in str(w.message)]
+            assert scheduler.http_server.port not in (8787, 0)  # Dask names this HTTP server "dashboard" even when off
+            assert scheduler.address.startswith("tcp://127.0.0.1:")
+        finally:
+            close()
 
 
 @needs("pyarrow", "distributed", "rosbags")

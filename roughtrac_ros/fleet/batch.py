@@ -184,7 +184,9 @@ class Progress:
 
 def client_for(scheduler: str | None, workers: int | None) -> tuple[Any, Callable[[], None]]:
     """A Dask client: on the cluster at ``scheduler``, or on a local cluster of worker processes
-    (one per core, one thread each: the replay holds the GIL); and how to close what we started."""
+    (one per core, one thread each: the replay holds the GIL); and how to close what we started.
+    The local cluster listens on free ports only, its dashboard off (its scheduler's HTTP
+    server, which Dask starts anyway, took 8787 or warned that another had it)."""
     import logging
 
     from distributed import Client, LocalCluster
@@ -197,7 +199,11 @@ def client_for(scheduler: str | None, workers: int | None) -> tuple[Any, Callabl
             raise RoughtracError(f"no Dask scheduler at {scheduler}: {exc}") from None
         return client, client.close
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+    # silence_logs: a worker's own errors while the cluster closes (a heartbeat to a scheduler that
+    # has gone) are noise; what a task meets is its outcome, and a lost worker is retried.
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1", scheduler_port=0,
+                           dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
+                           silence_logs=logging.CRITICAL, preload=["roughtrac_ros.fleet.worker"])
     client = Client(cluster)
 
     def close() -> None:
@@ -205,6 +211,39 @@ def client_for(scheduler: str | None, workers: int | None) -> tuple[Any, Callabl
         cluster.close()
 
     return client, close
+
+
+POLL = 0.1  # s between looks at the finished tasks and at a request to stop
+
+
+class Stop:
+    """SIGINT and SIGTERM during a batch, however many: a request to stop, served by the batch at
+    its next look (``check``). Raising KeyboardInterrupt from the handler, anywhere, broke Dask
+    mid-call: tracebacks, and a second Ctrl-C one inside the cluster's closing."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self.previous: dict[int, Any] = {}
+
+    def __enter__(self) -> Stop:
+        import threading
+
+        if threading.current_thread() is threading.main_thread():  # only there can a handler be set
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                self.previous[signum] = signal.signal(signum, self._request)
+        return self
+
+    def _request(self, signum: int, frame: Any) -> None:
+        self.requested = True
+
+    def check(self) -> None:
+        """KeyboardInterrupt, here, if a stop was asked for."""
+        if self.requested:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc: object) -> None:
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
 
 
 class NotCommitted(RoughtracError):
@@ -221,9 +260,10 @@ def run_batch(paths: list[str], out: str, values: dict[str, Any], scheduler: str
               progress: bool | None = None, task: Callable[..., dict[str, Any]] | None = None,
               warn: Callable[[str], None] = lambda _: None) -> list[dict[str, Any]]:
     """Replay every bag of ``paths`` into the dataset ``out``; every bag's outcome (``task``: a
-    module-level function taking process_bag's arguments, which the workers can import). A
-    SIGTERM stops it as Ctrl-C does: the bags done stay done, the cluster is closed, and
-    KeyboardInterrupt is raised."""
+    module-level function taking process_bag's arguments, which the workers can import). SIGINT
+    and SIGTERM stop it (``Stop``): the bags done stay (pending, committed by the next batch),
+    the cluster is closed, and KeyboardInterrupt is raised. NotCommitted if the end's compaction
+    could not read a file."""
     from distributed import as_completed
 
     bags = find_bags(paths, warn)
@@ -235,37 +275,43 @@ def run_batch(paths: list[str], out: str, values: dict[str, Any], scheduler: str
         vehicle = str(Path(vehicle_file).resolve())
     dataset.check_output(out)  # refused before a cluster starts; created once one is there
     inputs = [Path(p) for p in paths]
-    client, close = client_for(scheduler, workers)
-    bar = Progress(len(bags), enabled=progress)
-    outcomes = []
-    previous = _terminate_as_interrupt()
-    try:
-        root = dataset.prepare(out)
-        index = dataset.Index.load(root)  # once: a committed bag's summary is in the bags part
-        futures = []
-        for bag in bags:
-            if not force and _compacted_and_done(index, bag, values, vehicle):
-                outcome = {"bag": os.path.realpath(bag), "status": "skipped", "messages": 0, "seconds": 0.0, "windows": 0}
-                outcomes.append(outcome)
-                bar.update(outcome)
-                continue
-            futures.append(client.submit(task or process_bag, os.path.realpath(bag), str(root.resolve()), values,
-                                         vehicle_of(bag, inputs), vehicle, force, reports,
-                                         key=f"roughtrac-bag-{dataset.bag_id(bag)}", pure=False))
-        for future in as_completed(futures):
-            outcome = future.result()
-            outcomes.append(outcome)
-            bar.update(outcome)
+    outcomes: list[dict[str, Any]] = []
+    with Stop() as stop:
+        client, close = client_for(scheduler, workers)
+        bar = Progress(len(bags), enabled=progress)
         try:
-            dataset.compact(root)  # the bags' pending files committed, one file per table
-        except dataset.ReadError as exc:
-            raise NotCommitted(f"{exc}: nothing removed, the batch's bags are kept, pending; run the batch again "
-                               "to commit them", sorted(outcomes, key=lambda o: o["bag"])) from None
-    finally:
-        bar.close()
-        close()
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+            stop.check()
+            root = dataset.prepare(out)
+            index = dataset.Index.load(root)  # once: a committed bag's summary is in the bags part
+            futures = []
+            for bag in bags:
+                if not force and _compacted_and_done(index, bag, values, vehicle):
+                    outcome = {"bag": os.path.realpath(bag), "status": "skipped", "messages": 0, "seconds": 0.0, "windows": 0}
+                    outcomes.append(outcome)
+                    bar.update(outcome)
+                    continue
+                futures.append(client.submit(task or process_bag, os.path.realpath(bag), str(root.resolve()), values,
+                                             vehicle_of(bag, inputs), vehicle, force, reports,
+                                             key=f"roughtrac-bag-{dataset.bag_id(bag)}", pure=False))
+            finished = as_completed(futures)
+            while not finished.is_empty():
+                stop.check()
+                ready = finished.next_batch(block=False)
+                if not ready:
+                    time.sleep(POLL)
+                for future in ready:
+                    outcome = future.result()
+                    outcomes.append(outcome)
+                    bar.update(outcome)
+            stop.check()
+            try:
+                dataset.compact(root)  # the bags' pending files committed, one file per table
+            except dataset.ReadError as exc:
+                raise NotCommitted(f"{exc}: nothing removed, the batch's bags are kept, pending; run the batch again "
+                                   "to commit them", sorted(outcomes, key=lambda o: o["bag"])) from None
+        finally:
+            bar.close()
+            close()  # a signal now only asks again: the cluster is closed whole
     return sorted(outcomes, key=lambda o: o["bag"])
 
 
@@ -282,17 +328,3 @@ def _compacted_and_done(index: dataset.Index, bag: Path, values: dict[str, Any],
         return index.done(ident, dataset.fingerprint(bag), params)
     except (RoughtracError, OSError):
         return False  # the task will say what is wrong with it
-
-
-def _terminate_as_interrupt() -> Any:
-    """Make SIGTERM raise KeyboardInterrupt in the main thread (so the cluster's processes and
-    semaphores are released, not leaked); the handler it replaced, or None off the main thread."""
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        return None
-
-    def interrupt(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
-
-    return signal.signal(signal.SIGTERM, interrupt)
