@@ -269,7 +269,8 @@ class Cluster:
         env = os.environ | {"PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]),
                             "ROUGHTRAC_TEST_KILL_MARKER": str(self.marker)}
         self.procs = [subprocess.Popen([str(bindir / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(self.port),
-                                        "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=open(tmp / "scheduler.log", "w"), env=env)]
+                                        "--no-dashboard", "--dashboard-address", "127.0.0.1:0"],  # its HTTP server took 8787 even without a dashboard
+                                       stdout=subprocess.DEVNULL, stderr=open(tmp / "scheduler.log", "w"), env=env)]
         for k in range(workers):
             self.procs.append(subprocess.Popen(
                 [str(bindir / "dask"), "worker", self.address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard",
@@ -303,6 +304,7 @@ def cluster(tmp_path_factory):
     c = Cluster(tmp_path_factory.mktemp("dask"))
     yield c
     c.close()
+    assert "already in use" not in (c.tmp / "scheduler.log").read_text()  # a free port, never another's 8787
 
 
 @needs("pyarrow", "distributed", "rosbags")
