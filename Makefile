@@ -1,6 +1,10 @@
 # The two commands of the README:
 #   make run   — set up .venv and run the node graph on the bundled sample, printing live η_n
 #   make test  — set up .venv and run the test suite
+# Neither installs system packages nor writes outside this folder, but for pip's own cache
+# (~/.cache/pip): the ROS logs go to log/ (make clean removes it), and the tests point every
+# other writer (ROS, matplotlib, fontconfig, Chromium, Dask) at temporary folders
+# (test/conftest.py).
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
@@ -16,19 +20,24 @@ $(STAMP): setup.py setup.cfg package.xml
 	$(BIN)/pip install --disable-pip-version-check --progress-bar on -e '.[ros,bags,security,fleet,view,test]'
 	touch $@
 
-# The node graph (four nodes, one process) drives over the bundled class-D sample road and
-# prints the live η_n once a second; DURATION=0 runs until Ctrl-C.
+# ROS 2 writes its logs under ROS_LOG_DIR (default ~/.ros/log): here, inside the clone.
+export ROS_LOG_DIR ?= $(CURDIR)/log
+
+# The node graph (four nodes, one process) for the front left wheel of config/vehicle.yaml's
+# 4x4, on its suspension, driving over the bundled class-D sample road at 3 m/s; it prints the
+# live η_n once a second; DURATION=0 runs until Ctrl-C. The band reaches 80 Hz: above its
+# wheel-hop mode (10 Hz) a wheel on a suspension leaves the road's short waves to the tyre, until
+# its contact patch smooths them (README "Validity", band_excitation).
 DURATION ?= 20
 run: $(STAMP)
-	$(BIN)/roughtrac run $(if $(filter 0,$(DURATION)),,--duration $(DURATION)) --ros-args \
-	  --params-file config/roughtrac.yaml -p source:=file -p profile_file:=config/sample_road.npy -p publish_rate:=2.0
+	$(BIN)/roughtrac run --vehicle config/vehicle.yaml --wheel front_left $(if $(filter 0,$(DURATION)),,--duration $(DURATION)) \
+	  --ros-args --params-file config/roughtrac.yaml -p source:=file -p profile_file:=config/sample_road.npy \
+	  -p publish_rate:=2.0 -p speed:=3.0 -p band_high:=80.0
 
-# The report render test needs Debian's headless chromium. `make test` installs it only where
-# that is safe to do unasked (as root, with apt-get, and NO_SYSTEM_INSTALL unset), says so first,
-# and otherwise says why the render test will be skipped. Nothing else outside .venv is touched.
-NO_SYSTEM_INSTALL ?=
+# The browser tests (the report's render, the cab page) need Debian's chromium; without it they
+# are skipped with one line saying how to enable them (apt-get install chromium). `make test`
+# never installs it: CI does (.ci/run).
 test: $(STAMP)
-	@bash .ci/chromium "$(NO_SYSTEM_INSTALL)"
 	$(BIN)/ruff check roughtrac_ros test benchmarks bags config
 	$(BIN)/mypy --strict
 	$(BIN)/python -m pytest -q test
