@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
+import tempfile
 
 from hypothesis import HealthCheck, settings
 
@@ -21,3 +23,36 @@ try:
 except ImportError:  # no ROS wheels: the ROS tests skip themselves
     pass
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+# Nothing under the user's home: every tool the tests start that would write there (ROS logs,
+# matplotlib's and fontconfig's caches, Chromium's profile and crash reports, Dask's config,
+# colcon) writes into one temporary folder instead, this process and its subprocesses alike,
+# and HOME itself points into it for any writer not named here. Restored, and the folder
+# removed, when the session ends (pytest_unconfigure).
+_SCRATCH = tempfile.mkdtemp(prefix="roughtrac-test-home-")
+_HOME_VARIABLES = {
+    "HOME": "home",
+    "ROS_HOME": "ros",
+    "ROS_LOG_DIR": "ros/log",
+    "MPLCONFIGDIR": "matplotlib",
+    "XDG_CONFIG_HOME": "config",
+    "XDG_CACHE_HOME": "cache",
+    "XDG_DATA_HOME": "data",
+    "XDG_STATE_HOME": "state",
+    "DASK_CONFIG": "dask",
+    "COLCON_HOME": "colcon",
+}
+_SAVED_ENVIRONMENT = {name: os.environ.get(name) for name in _HOME_VARIABLES}
+for _name, _folder in _HOME_VARIABLES.items():
+    os.makedirs(os.path.join(_SCRATCH, _folder), exist_ok=True)
+    os.environ[_name] = os.path.join(_SCRATCH, _folder)
+
+
+def pytest_unconfigure(config: object) -> None:
+    """Give the environment back and remove the scratch home."""
+    for name, value in _SAVED_ENVIRONMENT.items():
+        if value is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = value
+    shutil.rmtree(_SCRATCH, ignore_errors=True)
