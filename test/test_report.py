@@ -43,7 +43,7 @@ def test_page_is_self_contained_with_four_plots(page):
     assert (low + high) / 2 == pytest.approx(0.8 * fn, rel=0.01) and high / low == pytest.approx(1.15 / 0.85, rel=0.01)
 
 
-@pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (make test installs it as root with apt-get unless NO_SYSTEM_INSTALL is set)")
+@pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium: apt-get install chromium (CI's .ci/run does)")
 def test_page_renders_in_headless_chromium(page, tmp_path):
     profile = ["--user-data-dir=" + str(tmp_path / "profile")]
     dom = subprocess.run([CHROMIUM, *FLAGS, *profile, "--virtual-time-budget=5000", "--dump-dom", page.as_uri()],

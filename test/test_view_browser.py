@@ -31,7 +31,7 @@ BAG = ROOT / "bags" / "rough1_34kPa_3mps"  # 38 s at 3 m/s: a window every 1.7 s
 SCREENSHOT = ROOT / "docs" / "cab.png"  # written when ROUGHTRAC_SCREENSHOT=1 (README "Watching it live")
 
 pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (make test installs it as root)")]
+              pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium: apt-get install chromium (CI's .ci/run does)")]
 
 
 def _free_port() -> int:

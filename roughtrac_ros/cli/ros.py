@@ -60,6 +60,8 @@ def register(sub: Any) -> None:
     p.add_argument("--managed", action="store_true",
                    help="run the lifecycle variants, unconfigured, for a lifecycle manager to bring up")
     p.add_argument("--vehicle", metavar="FILE", help="a vehicle file (config/vehicle.yaml): a chain per wheel and the vehicle node")
+    p.add_argument("--wheel", metavar="NAME", help="with --vehicle: only this driven wheel, as the single-wheel graph (its tyre, "
+                   "load and suspension)")
     p.add_argument("--processes", action="store_true", help="with --vehicle: one process per node (this one monitors them)")
     p.add_argument("--preview", action="store_true", help="with the lidar's preview estimator (points → the road ahead)")
     add_view_options(p, "--view", "with the live view: Foxglove and the cab page (see roughtrac view)")

@@ -268,6 +268,46 @@ def wheel_parameters(wheel: WheelSpec) -> dict[str, Any]:
                          "track_offset": wheel.offset, "input_margin": INPUT_MARGIN}
 
 
+def wheel_named(spec: VehicleSpec, name: str, source: str) -> WheelSpec:
+    """The wheel ``name`` of the vehicle file ``source``, or one line naming the wheels it has."""
+    wheel = next((w for w in spec.wheels if w.name == name), None)
+    if wheel is None:
+        raise RoughtracError(f"vehicle file {source} has no wheel {name!r} (it has {', '.join(w.name for w in spec.wheels)})")
+    return wheel
+
+
+# The single-wheel graph's road is the one under its wheel, and it does not wait for late inputs
+# (its latency aims): a wheel run alone keeps neither of these from its vehicle.
+ALONE_DROPS = ("track_offset", "input_margin")
+
+
+def lone_wheel_values(spec: VehicleSpec, name: str, source: str) -> dict[str, Any]:
+    """Parameters of one driven wheel of a vehicle file run alone as the single-wheel graph
+    (``roughtrac run --vehicle FILE --wheel NAME``): the file's own, its tyre, the mass on it and,
+    with a suspension, its quarter car."""
+    wheel = wheel_named(spec, name, source)
+    if not wheel.driven:
+        raise RoughtracError(f"wheel {name} of {source} is not driven: it pulls nothing, so it has no η_n")
+    values = spec.parameters | wheel_parameters(wheel)
+    return {k: v for k, v in values.items() if k not in ALONE_DROPS}
+
+
+def wheel_summary(spec: VehicleSpec, name: str, source: str) -> str:
+    """One line saying which wheel of which vehicle runs, and on what."""
+    wheel = wheel_named(spec, name, source)
+    car = wheel.quarter_car
+    carried = (f"on the thesis's rig ({wheel.load / GRAVITY:.0f} kg rigidly on the tyre)" if car is None else
+               f"on its suspension ({car.sprung_mass:.0f} kg of body on {car.suspension_stiffness / 1e3:g} kN/m and "
+               f"{car.suspension_damping / 1e3:g} kN·s/m over {car.unsprung_mass:.0f} kg of wheel and axle)")
+    return f"wheel {name} of {spec.name!r} ({source}) {carried}"
+
+
+def vehicle_inputs(spec: VehicleSpec) -> list[str]:
+    """The topics without which the vehicle graph makes no state: every track's ranger and /odom
+    (the distance under the rangers); joint_states and the pressures fall back to parameters."""
+    return [f"/{topic.lstrip('/')}" for topic in spec.tracks.values()] + ["/odom"]
+
+
 def wheel_values(spec: VehicleSpec, wheel: WheelSpec, base: dict[str, Any]) -> dict[str, Any]:
     """Parameters of a wheel's chain."""
     return base | spec.parameters | {"source": "range"} | wheel_parameters(wheel)

@@ -13,6 +13,8 @@ import time
 from typing import Any, TextIO
 
 import rclpy.utilities
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -21,7 +23,16 @@ from std_msgs.msg import Float64MultiArray
 from ..graph import frames
 from ..graph.errors import FrameError
 from ..graph.profile import iso_letter
-from ..graph.vehicle import GapWatch, NodePlan, VehicleSpec, load_vehicle, node_plan
+from ..graph.vehicle import (
+    GapWatch,
+    NodePlan,
+    VehicleSpec,
+    load_vehicle,
+    lone_wheel_values,
+    node_plan,
+    vehicle_inputs,
+    wheel_summary,
+)
 from ..model.errors import RoughtracError
 from ..model.validity import LEVELS
 from .common import FRAME_QOS, init_context, topic
@@ -48,12 +59,20 @@ CLASSES: dict[str, tuple[type, type]] = {
 }
 
 
-class TractionMonitor(Node):
-    """Prints traction/state as one line per ``period`` seconds."""
+# The first line the console monitor prints: what each line's verdict means (README "Validity").
+VERDICT_LEGEND = ("roughtrac: verdict ok: the model's assumptions hold (the tyre keeps contact, the band holds the road's "
+                  "excitation); caution: one is near its limit; invalid: one fails, η_n is not to be trusted "
+                  "(README \"Validity\"; /diagnostics names the check)")
+NO_STATE_GRACE = 15.0  # s of wall time without a vehicle state before the monitor says what it waits for
 
-    def __init__(self, out: TextIO, period: float) -> None:
+
+class TractionMonitor(Node):
+    """Prints traction/state as one line per ``period`` seconds, headed ``[label]`` (default: the namespace)."""
+
+    def __init__(self, out: TextIO, period: float, label: str = "") -> None:
         super().__init__("traction_monitor")
         self.out, self.period, self._last = out, period, -1e9
+        self.label = label or self.get_namespace().rstrip("/") or "/"
         self.received = 0
         self.create_subscription(Float64MultiArray, topic("traction_state"), self._on_state, FRAME_QOS)
 
@@ -70,7 +89,7 @@ class TractionMonitor(Node):
         self._last = now
         v, h = state.field, state.header
         print(
-            f"[{self.get_namespace().rstrip('/') or '/'}] seq {int(h.sequence):5d}  class {iso_letter(v('iso_class'))}  "
+            f"[{self.label}] seq {int(h.sequence):5d}  class {iso_letter(v('iso_class'))}  "
             f"V {v('speed'):5.2f} m/s  slip {v('slip'):.3f}  p {v('inflation_pressure') / 1e3:6.1f} kPa  "
             f"E[DBP] {v('dbp_mean'):7.1f} N  σ {v('dbp_std'):6.2f} N  η {v('eta'):.4f}  η_n {v('eta_n'):.4f}  "
             f"[{verdict_word(h.validity)}]",
@@ -94,8 +113,9 @@ class VehicleMonitor(Node):
     """Prints the vehicle's η_n and each wheel's (vehicle/state with vehicle/wheels of the same
     window, in whichever order they arrive) as one line per ``period`` seconds."""
 
-    def __init__(self, out: TextIO | None, period: float, rate: float) -> None:
-        super().__init__("vehicle_monitor")
+    def __init__(self, out: TextIO | None, period: float, rate: float, inputs: list[str] | None = None,
+                 grace: float = NO_STATE_GRACE, **node_options: Any) -> None:
+        super().__init__("vehicle_monitor", **node_options)
         self.out, self.period, self._last = out, period, -1e9  # out None: quiet, but lost states are still said
         self.gaps = GapWatch(rate)
         self.received = 0
@@ -103,6 +123,36 @@ class VehicleMonitor(Node):
         self._tables: dict[int, frames.Frame] = {}
         for layout in ("vehicle_state", "vehicle_wheels"):
             self.create_subscription(Float64MultiArray, frames.layout(layout).topic, functools.partial(self._on, layout), FRAME_QOS)
+        # On the steady clock: on use_sim_time without /clock the node's own timers never fire.
+        self.inputs, self.grace, self._said, self._start = list(inputs or []), grace, "", time.monotonic()
+        self.create_timer(grace, self._waiting, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def missing_inputs(self) -> list[str]:
+        """The inputs a vehicle state needs that nothing publishes yet (/clock too on use_sim_time:
+        the monitor shares the graph's ROS arguments)."""
+        return [name for name in self.waited_for() if self.count_publishers(name) == 0]
+
+    def waited_for(self) -> list[str]:
+        """Every input a vehicle state needs."""
+        return self.inputs + (["/clock"] if self.get_parameter("use_sim_time").value else [])
+
+    def _waiting(self) -> None:
+        """While no vehicle state has come, say (once per change) what the graph still waits for."""
+        if self.received:
+            return
+        missing = self.missing_inputs()
+        key = ", ".join(missing)
+        if self._said == key or (not missing and self._said == "-"):
+            return
+        self._said = key or "-"
+        after = f"no vehicle state after {time.monotonic() - self._start:.0f} s"
+        if missing:
+            line = (f"{after}: nothing publishes {key} yet (a state needs every track's ranger, /odom for the distance "
+                    "and, on use_sim_time, /clock: start the vehicle's drivers or `roughtrac replay BAG --live`)")
+        else:
+            line = (f"{after} although {', '.join(self.waited_for())} are published: every driven wheel needs a "
+                    "window of road (window_length) first; /diagnostics says what each node lacks")
+        print(f"roughtrac: warning: {line}", file=sys.stderr, flush=True)
 
     def _on(self, layout: str, msg: Float64MultiArray) -> None:
         try:
@@ -171,7 +221,9 @@ def run_processes(spec: VehicleSpec, ros_args: list[str], duration: float | None
         end = None if duration is None else time.monotonic() + duration
         init_context(["roughtrac"] + ros_args)  # quiet too: the monitor still says when vehicle states are lost
         executor = LeanExecutor()
-        watcher = VehicleMonitor(sys.stdout if monitor else None, period, vehicle_rate(spec))
+        watcher = VehicleMonitor(sys.stdout if monitor else None, period, vehicle_rate(spec), vehicle_inputs(spec))
+        if monitor:
+            print(VERDICT_LEGEND, flush=True)
         executor.add_node(watcher)
         while not stop_requested() and (end is None or time.monotonic() < end) and all(c.poll() is None for c in children):
             spin_until_stopped(executor, 0.2)
@@ -196,11 +248,12 @@ def run_processes(spec: VehicleSpec, ros_args: list[str], duration: float | None
 
 def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool = True, period: float = 1.0,
               managed: bool = False, vehicle: VehicleSpec | None = None, view: list[str] | None = None,
-              preview: bool = False) -> int:
+              preview: bool = False, wheel: tuple[str, dict[str, Any]] | None = None) -> int:
     """Spin the composed graph (or ``vehicle``'s) until SIGINT/SIGTERM or ``duration`` seconds; 0
     on a clean stop. ``managed``: the lifecycle nodes, left unconfigured for the vehicle's
     lifecycle manager. ``view``: the live view's parameters (None: no view); ``preview``: the lidar's
-    preview estimator beside the single-wheel chain."""
+    preview estimator beside the single-wheel chain; ``wheel``: (name, parameters) of a vehicle's
+    wheel the single-wheel graph runs as (lone_wheel_values)."""
     init_context(["roughtrac"] + ros_args)
     executor = PoolExecutor(num_threads=2)  # one per core: more threads only contend for the GIL
     nodes: list[Node] = []
@@ -209,13 +262,17 @@ def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool 
         if vehicle is not None:
             nodes = vehicle_nodes(vehicle, managed)
         else:
-            nodes = [cls() for cls in (MANAGED if managed else NODES)]
+            overrides = [Parameter(k, value=_ros_value(v)) for k, v in (wheel[1] if wheel else {}).items()]
+            nodes = [cls(parameter_overrides=overrides) for cls in (MANAGED if managed else NODES)]
             if preview:
                 nodes.append(PREVIEW[1 if managed else 0]())
+        if monitor:
+            print(VERDICT_LEGEND, flush=True)
         if vehicle is not None:
-            nodes.append(VehicleMonitor(sys.stdout if monitor else None, period, vehicle_rate(vehicle)))
+            nodes.append(VehicleMonitor(sys.stdout if monitor else None, period, vehicle_rate(vehicle),
+                                        vehicle_inputs(vehicle)))
         elif monitor:
-            nodes.append(TractionMonitor(sys.stdout, period))
+            nodes.append(TractionMonitor(sys.stdout, period, wheel[0] if wheel else ""))
         if view is not None:
             from .view import ViewThread
 
@@ -298,6 +355,17 @@ def cmd_run(args: Any) -> int:
     from ..cli.ros import view_parameters
 
     view = view_parameters(args) if args.view else None
+    if args.wheel is not None:
+        if args.vehicle is None:
+            raise RoughtracError("--wheel NAME runs one wheel of a vehicle file: give --vehicle FILE too")
+        if args.processes:
+            raise RoughtracError("--wheel runs one wheel's chain in one process: leave out --processes")
+        spec = load_vehicle(args.vehicle)
+        values = lone_wheel_values(spec, args.wheel, args.vehicle)
+        if not args.quiet:
+            print(f"roughtrac: {wheel_summary(spec, args.wheel, args.vehicle)}", flush=True)
+        return run_graph(args.ros_args, duration=args.duration, monitor=not args.quiet, period=args.print_period,
+                         managed=args.managed, view=view, preview=args.preview, wheel=(args.wheel, values))
     if args.vehicle is None:
         if args.processes:
             raise RoughtracError("--processes runs a vehicle's graph: give --vehicle FILE")
