@@ -3,11 +3,13 @@
 Each ```console block is run in a scratch folder holding the repository's bags/ and config/ (and
 the few files of a user's that a block names, made here): its commands in order, as a user would
 type them. A line the README shows after a command must be in the block's output, as written;
-in a line of throughput (``× real time``) or of a live graph (``[/]``, ``[vehicle]`` from a
-process fed in real time), numbers and the verdict are placeholders, since those depend on the
+in a line of throughput (``× real time``) or of a live graph (``[/] seq``, ``[front_left] seq``,
+``[vehicle] seq`` from a process fed in real time), numbers and the verdict are placeholders, since those depend on the
 machine and on timing. Commands that do not end by themselves (``run`` without ``--duration``, ``record``,
 ``replay --live``) start in the background, run until the block's lines have appeared or
-BACKGROUND_TIME has passed, and are stopped with SIGINT: each must end with status 0.
+BACKGROUND_TIME has passed, and are stopped with SIGINT: each must end with status 0. A command
+shown with some of its output must show all of it or mark the cut with "…" (one shown with no
+output shows only how it is called).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ class Command:
 
     argv: list[str]
     expected: list[str] = field(default_factory=list)
+    cut: bool = False  # the README marks with "…" that it leaves some of the output out
 
     @property
     def background(self) -> bool:
@@ -63,7 +66,9 @@ def blocks(text: str) -> list[tuple[int, list[Command]]]:
                     i += 1
                     joined = joined.rstrip()[:-1] + " " + lines[i].strip()
                 commands.append(Command(shlex.split(joined, comments=True)))
-            elif line.strip() and line.strip() not in ("...", "…"):
+            elif line.strip() in ("...", "…"):
+                commands[-1].cut = True
+            elif line.strip():
                 commands[-1].expected.append(line.rstrip())
             i += 1
         out.append((start, commands))
@@ -85,14 +90,24 @@ def shape(line: str) -> str:
 
 def loose(line: str) -> bool:
     """Whether a shown line depends on the machine or on timing (compared by shape)."""
-    return "real time" in line or line.startswith(("[/]", "[vehicle]"))
+    return "real time" in line or re.match(r"\[[\w/]+\] seq ", line) is not None  # [/], [front_left], [vehicle]
 
 
 def found(line: str, output: str) -> bool:
-    got = output.splitlines()
-    if loose(line):
-        return shape(line) in {shape(g) for g in got}
-    return line.rstrip() in {g.rstrip() for g in got}
+    return any(same(line, g) for g in output.splitlines())
+
+
+def same(shown: str, got: str) -> bool:
+    """Whether a line the README shows is this line of output."""
+    return shape(shown) == shape(got) if loose(shown) else shown.rstrip() == got.rstrip()
+
+
+def unmarked_cut(command: Command, output: str) -> list[str]:
+    """The lines of ``output`` a command's sample leaves out without marking the cut with "…"
+    (a command shown with no output at all shows only how it is called)."""
+    if command.cut or not command.expected:
+        return []
+    return [g for g in output.splitlines() if g.strip() and not any(same(line, g) for line in command.expected)]
 
 
 def _user_files(folder: Path) -> None:
@@ -145,6 +160,9 @@ def test_a_console_block_runs_as_the_readme_shows(tmp_path, start, commands):
             outputs.append(run.stdout + run.stderr)
             missing = [line for line in command.expected if not found(line, outputs[-1])]
             assert not missing, (command.argv, missing, outputs[-1][-3000:])
+            left_out = unmarked_cut(command, outputs[-1])
+            assert not left_out, (f"README line {start}: {shlex.join(command.argv)} prints lines its sample leaves out "
+                                  "without a '…'", left_out[:5])
         wanted = [line for c, _, _ in background for line in c.expected]
         deadline = time.monotonic() + (BACKGROUND_TIME if wanted else 5.0)  # nothing to wait for: a few seconds of it
         while background and time.monotonic() < deadline and all(p.poll() is None for _, p, _ in background):
@@ -161,6 +179,9 @@ def test_a_console_block_runs_as_the_readme_shows(tmp_path, start, commands):
             text = log.read_text(errors="replace")
             outputs.append(text)
             assert proc.returncode == 0, (command.argv, text[-3000:])
+            left_out = unmarked_cut(command, text)
+            assert not left_out, (f"README line {start}: {shlex.join(command.argv)} prints lines its sample leaves out "
+                                  "without a '…'", left_out[:5])
     everything = "\n".join(outputs)
     missing = [line for c, _, _ in background for line in c.expected if not found(line, everything)]
     # A graph that lost readings still prints its lines (their numbers are placeholders): missing
