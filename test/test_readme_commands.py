@@ -214,8 +214,12 @@ def test_a_vehicle_graph_without_input_says_what_it_waits_for(capsys):
 
     ros_helpers = pytest.importorskip("ros_helpers")
     from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Range
+    from std_msgs.msg import Float64MultiArray
 
     from roughtrac_ros.graph.vehicle import load_vehicle, vehicle_inputs
+    from roughtrac_ros.nodes.common import FRAME_QOS
     from roughtrac_ros.nodes.graph import VehicleMonitor
 
     inputs = vehicle_inputs(load_vehicle(ROOT / "config" / "vehicle.yaml"))
@@ -228,7 +232,8 @@ def test_a_vehicle_graph_without_input_says_what_it_waits_for(capsys):
 
     graph = ros_helpers.Graph()
     try:
-        graph.add(functools.partial(VehicleMonitor, None, 1.0, 1.0, inputs, 0.3), use_sim_time=True)
+        graph.add(functools.partial(VehicleMonitor, None, 1.0, 1.0, inputs, 0.3, ("front_left", "rear_right")),
+                  use_sim_time=True)
         assert graph.spin_until(lambda: warned("nothing publishes"), 10.0)
         assert said == ["roughtrac: warning: no vehicle state after 0 s: nothing publishes /left/range, /right/range, "
                         "/odom, /clock yet (a state needs every track's ranger, /odom for the distance and, on "
@@ -240,5 +245,12 @@ def test_a_vehicle_graph_without_input_says_what_it_waits_for(capsys):
         probe.publisher(Odometry, "/odom")
         assert graph.spin_until(lambda: warned("nothing publishes /left/range, /right/range, /clock yet"), 10.0), said
         assert len(said) == 2, said
+        for name in ("/left/range", "/right/range", "/clock"):
+            probe.publisher(Range if "range" in name else Clock, name)
+        state = probe.publisher(Float64MultiArray, "/front_left/traction/state", FRAME_QOS)
+        assert graph.spin_until(lambda: warned("its inputs published: no state yet from front_left, rear_right ("), 10.0), said
+        state.publish(Float64MultiArray())
+        assert graph.spin_until(lambda: warned("its inputs published: no state yet from rear_right ("), 10.0), said
+        assert len(said) == 4, said
     finally:
         graph.close()
