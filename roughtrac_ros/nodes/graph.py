@@ -61,7 +61,7 @@ CLASSES: dict[str, tuple[type, type]] = {
 
 # The first line the console monitor prints: what each line's verdict means (README "Validity").
 VERDICT_LEGEND = ("roughtrac: verdict ok: the model's assumptions hold (the tyre keeps contact, the band holds the road's "
-                  "excitation); caution: one is near its limit; invalid: one fails, η_n is not to be trusted "
+                  "excitation); caution: one is near its limit; invalid: one fails and the prediction is not to be trusted "
                   "(README \"Validity\"; /diagnostics names the check)")
 NO_STATE_GRACE = 15.0  # s of wall time without a vehicle state before the monitor says what it waits for
 
