@@ -179,9 +179,10 @@ def test_a_console_block_runs_as_the_readme_shows(tmp_path, start, commands):
             text = log.read_text(errors="replace")
             outputs.append(text)
             assert proc.returncode == 0, (command.argv, text[-3000:])
-            left_out = unmarked_cut(command, text)
-            assert not left_out, (f"README line {start}: {shlex.join(command.argv)} prints lines its sample leaves out "
-                                  "without a '…'", left_out[:5])
+    for command, _, log in background:
+        left_out = unmarked_cut(command, log.read_text(errors="replace"))
+        assert not left_out, (f"README line {start}: {shlex.join(command.argv)} prints lines its sample leaves out "
+                              "without a '…'", left_out[:5])
     everything = "\n".join(outputs)
     missing = [line for c, _, _ in background for line in c.expected if not found(line, everything)]
     # A graph that lost readings still prints its lines (their numbers are placeholders): missing
@@ -195,7 +196,7 @@ def test_a_background_block_missing_its_lines_fails_even_when_readings_were_lost
     """A background command that says it lost readings and exits: its shown line must still be there."""
     line = "[vehicle] seq 3 η_n 0.7 [ok]"
     code = "print('1 reading(s) lost before t = 2.000 s')" + (f"; print({line!r})" if printed else "")
-    block = [Command(["python", "-c", code, "--live"], [line])]
+    block = [Command(["python", "-c", code, "--live"], [line], cut=True)]
     assert block[0].background
     if printed:
         test_a_console_block_runs_as_the_readme_shows(tmp_path, 0, block)
