@@ -232,7 +232,7 @@ def test_a_vehicle_graph_without_input_says_what_it_waits_for(capsys):
 
     graph = ros_helpers.Graph()
     try:
-        graph.add(functools.partial(VehicleMonitor, None, 1.0, 1.0, inputs, 0.3, ("front_left", "rear_right")),
+        graph.add(functools.partial(VehicleMonitor, None, 1.0, 1.0, inputs, 0.3, ("front_left", "rear_right"), ("left",)),
                   use_sim_time=True)
         assert graph.spin_until(lambda: warned("nothing publishes"), 10.0)
         assert said == ["roughtrac: warning: no vehicle state after 0 s: nothing publishes /left/range, /right/range, "
@@ -247,10 +247,11 @@ def test_a_vehicle_graph_without_input_says_what_it_waits_for(capsys):
         assert len(said) == 2, said
         for name in ("/left/range", "/right/range", "/clock"):
             probe.publisher(Range if "range" in name else Clock, name)
-        state = probe.publisher(Float64MultiArray, "/front_left/traction/state", FRAME_QOS)
+        assert graph.spin_until(lambda: warned("its inputs published: no profile window yet from track left ("), 10.0), said
+        probe.publisher(Float64MultiArray, "/left/roughness/profile_psd", FRAME_QOS).publish(Float64MultiArray())
         assert graph.spin_until(lambda: warned("its inputs published: no state yet from front_left, rear_right ("), 10.0), said
-        state.publish(Float64MultiArray())
+        probe.publisher(Float64MultiArray, "/front_left/traction/state", FRAME_QOS).publish(Float64MultiArray())
         assert graph.spin_until(lambda: warned("its inputs published: no state yet from rear_right ("), 10.0), said
-        assert len(said) == 4, said
+        assert len(said) == 5, said
     finally:
         graph.close()

@@ -114,7 +114,8 @@ class VehicleMonitor(Node):
     window, in whichever order they arrive) as one line per ``period`` seconds."""
 
     def __init__(self, out: TextIO | None, period: float, rate: float, inputs: list[str] | None = None,
-                 grace: float = NO_STATE_GRACE, wheels: tuple[str, ...] = (), **node_options: Any) -> None:
+                 grace: float = NO_STATE_GRACE, wheels: tuple[str, ...] = (), tracks: tuple[str, ...] = (),
+                 **node_options: Any) -> None:
         super().__init__("vehicle_monitor", **node_options)
         self.out, self.period, self._last = out, period, -1e9  # out None: quiet, but lost states are still said
         self.gaps = GapWatch(rate)
@@ -123,11 +124,13 @@ class VehicleMonitor(Node):
         self._tables: dict[int, frames.Frame] = {}
         for layout in ("vehicle_state", "vehicle_wheels"):
             self.create_subscription(Float64MultiArray, frames.layout(layout).topic, functools.partial(self._on, layout), FRAME_QOS)
-        # Which wheels have sent a state, to say what a silent vehicle waits for.
+        # Which tracks have sent a profile window and which wheels a state: what a silent vehicle waits for.
+        self.track_windows = dict.fromkeys(tracks, 0)
         self.wheel_states = dict.fromkeys(wheels, 0)
-        for wheel in wheels:
-            self.create_subscription(Float64MultiArray, f"/{wheel}/{topic('traction_state')}",
-                                     functools.partial(self._on_wheel, wheel), FRAME_QOS)
+        for names, counts, layout in ((tracks, self.track_windows, "profile_psd"), (wheels, self.wheel_states, "traction_state")):
+            for name in names:
+                self.create_subscription(Float64MultiArray, f"/{name}/{topic(layout)}",
+                                         functools.partial(self._count, counts, name), FRAME_QOS)
         # On the steady clock: on use_sim_time without /clock the node's own timers never fire.
         self.inputs, self.grace, self._said, self._start = list(inputs or []), grace, "", time.monotonic()
         self.create_timer(grace, self._waiting, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -141,16 +144,17 @@ class VehicleMonitor(Node):
         """Every input a vehicle state needs."""
         return self.inputs + (["/clock"] if self.get_parameter("use_sim_time").value else [])
 
-    def _on_wheel(self, wheel: str, _msg: Float64MultiArray) -> None:
-        self.wheel_states[wheel] += 1
+    def _count(self, counts: dict[str, int], name: str, _msg: Float64MultiArray) -> None:
+        counts[name] += 1
 
     def _waiting(self) -> None:
         """While no vehicle state has come, say (once per change) what the graph still waits for."""
         if self.received:
             return
         missing = self.missing_inputs()
+        windowless = [track for track, n in self.track_windows.items() if n == 0]
         silent = [w for w, n in self.wheel_states.items() if n == 0]
-        key = f"{missing} {silent}"
+        key = f"{missing} {windowless} {silent}"
         if self._said == key:
             return
         self._said = key
@@ -159,6 +163,9 @@ class VehicleMonitor(Node):
             line = (f"{after}: nothing publishes {', '.join(missing)} yet (a state needs every track's ranger, /odom "
                     "for the distance and, on use_sim_time, /clock: start the vehicle's drivers or "
                     "`roughtrac replay BAG --live`)")
+        elif windowless:
+            line = (f"{after}, its inputs published: no profile window yet from track {', '.join(windowless)} (a window "
+                    "needs window_length of road with no gap in its ranger's readings: see the warnings of lost readings)")
         elif silent:
             line = (f"{after}, its inputs published: no state yet from {', '.join(silent)} (each wheel needs a window "
                     "of road, window_length, under it first; /diagnostics says what each node lacks)")
@@ -235,7 +242,7 @@ def run_processes(spec: VehicleSpec, ros_args: list[str], duration: float | None
         init_context(["roughtrac"] + ros_args)  # quiet too: the monitor still says when vehicle states are lost
         executor = LeanExecutor()
         watcher = VehicleMonitor(sys.stdout if monitor else None, period, vehicle_rate(spec), vehicle_inputs(spec),
-                                 wheels=tuple(w.name for w in spec.driven))
+                                 wheels=tuple(w.name for w in spec.driven), tracks=tuple(spec.tracks))
         if monitor:
             print(VERDICT_LEGEND, flush=True)
         executor.add_node(watcher)
@@ -284,7 +291,8 @@ def run_graph(ros_args: list[str], duration: float | None = None, monitor: bool 
             print(VERDICT_LEGEND, flush=True)
         if vehicle is not None:
             nodes.append(VehicleMonitor(sys.stdout if monitor else None, period, vehicle_rate(vehicle),
-                                        vehicle_inputs(vehicle), wheels=tuple(w.name for w in vehicle.driven)))
+                                        vehicle_inputs(vehicle), wheels=tuple(w.name for w in vehicle.driven),
+                                        tracks=tuple(vehicle.tracks)))
         elif monitor:
             nodes.append(TractionMonitor(sys.stdout, period, wheel[0] if wheel else ""))
         if view is not None:
