@@ -6,7 +6,6 @@ by a line saying what a verdict means; a vehicle graph that gets no input says w
 from __future__ import annotations
 
 import collections
-import importlib.util
 import os
 import pwd
 import re
@@ -18,6 +17,8 @@ import textwrap
 from pathlib import Path
 
 import pytest
+
+from needs import needs
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -63,7 +64,9 @@ def test_ci_installs_chromium_then_runs_the_readmes_test_command():
     assert install < len(lines) - 1 and not (ROOT / ".ci" / "chromium").exists()
 
 
-@pytest.mark.parametrize("target", ["test/test_report.py::test_page_renders_in_headless_chromium", "test/test_view_browser.py"])
+@pytest.mark.parametrize("target", [
+    pytest.param("test/test_report.py::test_page_renders_in_headless_chromium", marks=needs("rosbags")),
+    pytest.param("test/test_view_browser.py", marks=needs("rclpy", "websockets", "foxglove", "rosbags"))])
 def test_a_browser_test_without_chromium_says_how_to_enable_it(tmp_path, target):
     empty = tmp_path / "bin"
     empty.mkdir()
@@ -96,9 +99,13 @@ def test_what_the_tests_start_writes_nothing_under_home(tmp_path):
         figure.text(0.5, 0.5, "η_n")
         figure.savefig({str(tmp_path / "figure.png")!r})
         import os
-        import dask.config
-        import distributed
-        dask.config.ensure_file(source=os.path.join(os.path.dirname(distributed.__file__), "distributed.yaml"))
+        try:
+            import dask.config
+            import distributed
+        except ImportError:
+            pass
+        else:
+            dask.config.ensure_file(source=os.path.join(os.path.dirname(distributed.__file__), "distributed.yaml"))
         try:
             import rclpy
         except ImportError:
@@ -171,7 +178,7 @@ def test_make_run_is_a_vehicles_wheel_on_its_suspension_and_ok_on_ordinary_drivi
 
 
 @needs_make
-@pytest.mark.skipif(importlib.util.find_spec("rclpy") is None, reason="no ROS wheels (pip install '.[ros]')")
+@needs("rclpy")
 def test_make_run_says_what_runs_and_what_a_verdict_means_before_its_lines(tmp_path):
     argv = make_run_argv(tmp_path)
     if "--duration" in argv:
@@ -207,6 +214,7 @@ def test_the_readme_counts_the_bags_there_are():
     assert parts == [len(RUNS), 1, len(BODY_RUNS), 1], parts  # single-wheel, four-wheel, body, lidar (make_samples.py)
 
 
+@needs("rclpy", "nav_msgs", "sensor_msgs", "rosgraph_msgs")
 def test_a_vehicle_graph_without_input_says_what_it_waits_for(capsys):
     """`roughtrac run --vehicle` fed nothing printed nothing; its monitor now says, after a grace
     period, which inputs have no publisher, and says it again when that changes."""
