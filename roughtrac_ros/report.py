@@ -22,7 +22,7 @@ from .model.errors import RoughtracError
 from .model.iso8608 import CLASSES, N0, WAVINESS, class_limits
 from .model.road import Road
 from .model.traction import OperatingPoint, predict
-from .model.validity import LEVELS, invalid_mask
+from .model.validity import CAUTION, INVALID, LEVELS, counts_text, invalid_mask, verdict_name
 from .outputs import OutputKind
 
 
@@ -78,11 +78,11 @@ def eta_plot(result: ReplayResult) -> str:
     t = np.array([e.time - t0 for e in result.estimates])
     eta = np.array([e.eta_n for e in result.estimates])
     ax.plot(t, eta, "o-", label="predicted η_n (thesis model)")
-    verdict = np.array([int(e.state.header.validity) for e in result.estimates])
-    for code, style, label in ((1, dict(marker="o", mfc="none", mec="orange", ms=11), "caution"),
-                               (2, dict(marker="x", color="red", ms=10, mew=2), "invalid: outside the model")):
-        if np.any(verdict == code):
-            ax.plot(t[verdict == code], eta[verdict == code], ls="none", label=label, **style)
+    verdict = np.array([verdict_name(e.state.header.validity) for e in result.estimates])
+    for name, style, label in ((CAUTION, dict(marker="o", mfc="none", mec="orange", ms=11), "caution"),
+                               (INVALID, dict(marker="x", color="red", ms=10, mew=2), "invalid: outside the model")):
+        if np.any(verdict == name):
+            ax.plot(t[verdict == name], eta[verdict == name], ls="none", label=label, **style)
     measured = [(frame_seconds(m) - t0, m.field("eta_n")) for m in result.measured]
     if measured:
         ax.plot(*zip(*measured), "s--", label="measured η_n (drawbar, wheel, odom)")
@@ -209,7 +209,7 @@ def _windows_table(result: ReplayResult) -> str:
     head = "<tr><th>window</th><th>time [s]</th><th>η_n</th><th>verdict</th><th>lift-off</th><th>why</th></tr>"
     rows = []
     for e in result.estimates:
-        verdict = LEVELS[int(e.state.header.validity)]
+        verdict = verdict_name(e.state.header.validity)
         why = "" if e.validity is None else "; ".join(w.split(": ", 1)[1] for w in e.validity.warnings)
         rows.append(f'<tr class="{verdict}" data-verdict="{verdict}"><td>{e.sequence}</td><td>{e.time - t0:.1f}</td>'
                     f'<td>{e.eta_n:.4f}</td><td>{verdict}</td><td>{e.state.header.lift_off_probability:.2%}</td>'
@@ -243,7 +243,7 @@ def render(bag: str | Path, result: ReplayResult, values: dict[str, Any]) -> str
             ("speed, pressure, slip (last window)", f"{last.state.values['speed']:.2f} m/s, "
              f"{last.state.values['inflation_pressure'] / 1e3:.1f} kPa, {last.state.values['slip'] * 100:.1f} %")]
     counts = s["validity"]
-    rows.append(("model validity", f"{counts['ok']} ok, {counts['caution']} caution, {counts['invalid']} invalid windows"
+    rows.append(("model validity", f"{counts_text(counts)} windows"
                  + ("" if s["eta_n_mean_valid"] is None else f"; η_n mean of the windows not invalid {s['eta_n_mean_valid']:.4f}")))
     none = "none valid (every point of the sweep is outside the model)"
     if adv:
@@ -316,7 +316,7 @@ def vehicle_eta_plot(result: VehicleResult) -> str:
     t = np.array([ns * 1e-9 - t0 for ns, _, _ in result.vehicle])
     eta = np.array([state.field("eta_n") for _, state, _ in result.vehicle])
     ax.plot(t, eta, "k-", lw=2.0, label="vehicle (power-weighted)")
-    bad = np.array([state.header.validity == 2 for _, state, _ in result.vehicle])
+    bad = np.array([verdict_name(state.header.validity) == INVALID for _, state, _ in result.vehicle])
     if bad.any():
         ax.plot(t[bad], eta[bad], "x", color="red", ms=10, mew=2, ls="none", label="invalid: a wheel outside the model")
     ax.set_xlabel("time in bag [s]")
@@ -332,11 +332,10 @@ def render_vehicle(bag: str | Path, result: VehicleResult, values: dict[str, Any
     s = result.summary()
     rows = [("vehicle", s["vehicle"]), ("windows", s["windows"]),
             ("vehicle η_n, mean (range)", f"{s['eta_n_mean']:.4f} ({s['eta_n_min']:.4f}–{s['eta_n_max']:.4f})"),
-            ("model validity (worst wheel)", f"{s['validity']['ok']} ok, {s['validity']['caution']} caution, "
-                                             f"{s['validity']['invalid']} invalid windows"),
+            ("model validity (worst wheel)", f"{counts_text(s['validity'])} windows"),
             ("IRI (ASTM E1926), mean per track", ", ".join(f"{t}: {'—' if v is None else f'{v:.2f} m/km'}"
                                                           for t, v in s["iri_mean"].items()))]
-    head = ("<tr><th>wheel</th><th>windows</th><th>η_n mean</th><th>ok / caution / invalid</th><th>pressure (last) [kPa]</th>"
+    head = (f"<tr><th>wheel</th><th>windows</th><th>η_n mean</th><th>{' / '.join(LEVELS)}</th><th>pressure (last) [kPa]</th>"
             "<th>optimum slip</th><th>best pressure [kPa]</th></tr>")
     lines = []
     for name, wheel in result.wheels.items():
@@ -348,14 +347,14 @@ def render_vehicle(bag: str | Path, result: VehicleResult, values: dict[str, Any
 
         c = w["validity"]
         lines.append(f'<tr data-wheel="{name}"><td>{name}</td><td>{w["windows"]}</td><td>{w["eta_n_mean"]:.4f}</td>'
-                     f'<td>{c["ok"]} / {c["caution"]} / {c["invalid"]}</td>'
+                     f'<td>{" / ".join(str(c[n]) for n in LEVELS)}</td>'
                      f'<td>{last.state.field("inflation_pressure") / 1e3:.1f}</td>'
                      f'<td>{advised("optimum_slip", 100.0, "{:.1f} %")}</td><td>{advised("best_pressure", 1e-3, "{:.0f}")}</td></tr>')
     wheels = f'<section><h2>Wheels</h2><table class="wheels">{head}{"".join(lines)}</table></section>'
     t0 = result.vehicle[0][0] * 1e-9
     windows = []
     for ns, state, table in result.vehicle:
-        verdict = LEVELS[int(state.header.validity)] if not np.isnan(state.header.validity) else "ok"
+        verdict = verdict_name(state.header.validity)
         per = ", ".join(f"{n} {e:.3f}" for n, e in zip(table.labels, table.column("eta_n")))
         windows.append(f'<tr class="{verdict}" data-verdict="{verdict}"><td>{int(state.header.sequence)}</td>'
                        f'<td>{ns * 1e-9 - t0:.1f}</td><td>{state.field("eta_n"):.4f}</td><td>{verdict}</td>'

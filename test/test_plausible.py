@@ -105,13 +105,6 @@ def test_a_ranger_reading_inside_an_absurd_max_range_is_no_height():
     assert stage.on_range(0.01, 0.5, 0.0, 1e31, 0.01) == [] and stage.dropped_readings == 1  # a real reading is kept
 
 
-def test_the_run_line_prints_the_verdict():
-    pytest.importorskip("rclpy")
-    from roughtrac_ros.nodes.graph import verdict_word
-
-    assert [verdict_word(c) for c in (0.0, 1.0, 2.0, math.nan)] == ["ok", "caution", "invalid", "unjudged"]
-
-
 def test_a_reading_that_arrives_after_its_frame_was_computed_is_counted_and_said():
     """Live equals offline only if a frame's inputs are there when it is evaluated; under load
     (run --vehicle --processes on a busy machine) they were not, and the states differed from

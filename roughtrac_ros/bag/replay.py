@@ -26,7 +26,7 @@ from ..graph.preview import PreviewChain, PreviewCheck, PreviewConfig
 from ..graph.profile import ProfileConfig, ProfileStage, iso_letter
 from ..graph.vehicle import VehicleSpec, VehicleStage, track_values, wheel_values
 from ..model.errors import RoughtracError
-from ..model.validity import LEVELS, Validity
+from ..model.validity import INVALID, Validity, verdict_counts, verdict_name
 from ..outputs import OutputKind, Staged, checked_target
 from .cdr import flat
 from .io import INPUT_TYPES, BagError, BagReader, BagWriter, build
@@ -99,8 +99,8 @@ class ReplayResult:
         eta = np.array([e.eta_n for e in self.estimates])
         classes = Counter(iso_letter(e.state.field("iso_class")) for e in self.estimates)
         measured = np.array([m.field("eta_n") for m in self.measured])
-        verdicts = [LEVELS[int(e.state.header.validity)] for e in self.estimates]
-        valid = np.array([v != "invalid" for v in verdicts], dtype=bool)
+        verdicts = [verdict_name(e.state.header.validity) for e in self.estimates]
+        valid = np.array([v != INVALID for v in verdicts], dtype=bool)
         out: dict[str, Any] = {
             "windows": len(self.estimates), "messages": self.messages, "measured_updates": len(self.measured),
             "iri_segments": [{"start_m": f.field("start"), "end_m": f.field("end"), "iri": f.field("iri")} for f in self.iri],
@@ -110,11 +110,11 @@ class ReplayResult:
             "eta_n_mean": float(eta.mean()) if eta.size else math.nan,
             "eta_n_min": float(eta.min()) if eta.size else math.nan,
             "eta_n_max": float(eta.max()) if eta.size else math.nan,
-            "validity": {level: sum(1 for v in verdicts if v == level) for level in LEVELS},
+            "validity": verdict_counts(e.state.header.validity for e in self.estimates),
             "eta_n_mean_valid": float(eta[valid].mean()) if valid.any() else None,
             "invalid_windows": [{"sequence": e.sequence, "time_s": e.time,
                                  "reasons": e.validity.reasons if e.validity is not None else ""}
-                                for e, v in zip(self.estimates, verdicts) if v == "invalid"],
+                                for e, v in zip(self.estimates, verdicts) if v == INVALID],
             "rejected": dict(self.rejected), "out_of_range_readings": self.dropped_readings,
             "integrity_warning": self.unproven, "range_readings_lost": self.range_readings_lost, "mount": self.mount,
             "preview": self.preview,
@@ -470,13 +470,12 @@ class VehicleResult:
     def summary(self) -> dict[str, Any]:
         """Per wheel and for the vehicle: windows, η_n mean and range, verdicts; throughput."""
         eta = np.array([state.field("eta_n") for _, state, _ in self.vehicle])
-        verdicts = [state.header.validity for _, state, _ in self.vehicle]
         out: dict[str, Any] = {
             "vehicle": self.spec.name, "windows": len(self.vehicle), "messages": self.messages,
             "eta_n_mean": float(eta.mean()) if eta.size else math.nan,
             "eta_n_min": float(eta.min()) if eta.size else math.nan,
             "eta_n_max": float(eta.max()) if eta.size else math.nan,
-            "validity": {level: sum(1 for v in verdicts if not math.isnan(v) and LEVELS[int(v)] == level) for level in LEVELS},
+            "validity": verdict_counts(state.header.validity for _, state, _ in self.vehicle),
             "ticks_skipped": self.ticks_skipped,
             "wheels": {name: {k: v for k, v in r.summary().items()
                               if k in ("windows", "eta_n_mean", "eta_n_min", "eta_n_max", "validity", "road_class", "eta_n_mean_valid")}

@@ -51,6 +51,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if args.live:
         return ros_command("roughtrac_ros.bag.live", "cmd_replay_live")(args)
     from ..bag.replay import replay_offline
+    from ..model.validity import counts_text
 
     values = params_from(args, warn)
     default = f"{Path(args.bag).name.rstrip('/') or 'bag'}-roughtrac"
@@ -72,7 +73,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
           f"({', '.join(f'{k} {v}' for k, v in sorted(s['classes'].items()))})")
     print(f"  η_n mean {s['eta_n_mean']:.4f}, range {s['eta_n_min']:.4f}..{s['eta_n_max']:.4f}")
     counts = s["validity"]
-    print(f"  verdicts: {counts['ok']} ok, {counts['caution']} caution, {counts['invalid']} invalid"
+    print(f"  verdicts: {counts_text(counts)}"
           + ("" if s["eta_n_mean_valid"] is None else f"; η_n mean over the windows not invalid {s['eta_n_mean_valid']:.4f}"))
     print(f"  {s['messages']} messages in {s['wall_seconds']:.2f} s: {s['real_time_factor']:.0f}× real time"
           + (f"; dropped: {s['rejected']}" if s["rejected"] else "") + f"; out-of-range readings {s['out_of_range_readings']}")
@@ -93,6 +94,7 @@ def _replay_vehicle(args: argparse.Namespace, values: dict[str, Any], out: str |
     """``roughtrac replay BAG --vehicle FILE``."""
     from ..bag.replay import replay_vehicle
     from ..graph.vehicle import load_vehicle
+    from ..model.validity import counts_text
 
     result = replay_vehicle(args.bag, out, values, load_vehicle(args.vehicle), progress=progress, overwrite=args.overwrite)
     s = result.summary()
@@ -103,11 +105,10 @@ def _replay_vehicle(args: argparse.Namespace, values: dict[str, Any], out: str |
     counts = s["validity"]
     print(f"{args.bag}: vehicle {s['vehicle']!r}, {s['windows']} vehicle states over {s['bag_seconds']:.1f} s of bag")
     print(f"  vehicle η_n mean {s['eta_n_mean']:.4f}, range {s['eta_n_min']:.4f}..{s['eta_n_max']:.4f}; verdicts (worst wheel): "
-          f"{counts['ok']} ok, {counts['caution']} caution, {counts['invalid']} invalid")
+          + counts_text(counts))
     for name, w in s["wheels"].items():
-        c = w["validity"]
         print(f"  {name:<16} η_n mean {w['eta_n_mean']:.4f} over {w['windows']} windows, class {w['road_class']}; "
-              f"{c['ok']} ok, {c['caution']} caution, {c['invalid']} invalid")
+              + counts_text(w["validity"]))
     print(f"  {s['messages']} messages in {s['wall_seconds']:.2f} s: {s['real_time_factor']:.0f}× real time"
           + (f"; dropped: {s['rejected']}" if s["rejected"] else ""))
     for track, mount in s["mount"].items():

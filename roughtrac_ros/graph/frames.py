@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..model.validity import verdict_name
 from .errors import FrameError
 
 PACKAGE = "roughtrac_ros"
@@ -358,6 +359,10 @@ def _check(frame: Frame, lay: Layout) -> None:
             raise FrameError(f"{lay.name}: header {key} is {value!r}, must be finite" + (" or NaN" if key in defs.nullable else ""))
     if frame.header.stamp_nanosec < 0 or frame.header.stamp_nanosec >= 1e9:
         raise FrameError(f"{lay.name}: stamp_nanosec {frame.header.stamp_nanosec:g} outside [0, 1e9)")
+    try:
+        verdict_name(frame.header.validity)  # a code no verdict has is refused here, not met by every reader
+    except ValueError as exc:
+        raise FrameError(f"{lay.name}: {exc}") from None
     if not lay.is_table:
         for c in lay.columns:
             value = frame.field(c.name)

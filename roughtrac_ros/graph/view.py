@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..model.iso8608 import CLASSES, N0, WAVINESS, class_limits
-from ..model.validity import LEVELS, verdict_name
+from ..model.validity import INVALID, NAMES, verdict_name
 from . import frames
 from .frames import Frame
 from .profile import iso_letter
@@ -52,7 +52,7 @@ def schema(layout: str) -> dict[str, Any]:
     """The JSON schema of a frame layout's messages on its channel."""
     lay = frames.layout(PSD_ALIAS.get(layout, layout))
     props: dict[str, Any] = {"stamp": STAMP, "sequence": _number("1", "the profile window's sequence"),
-                             "verdict": {"type": "string", "enum": ["", *LEVELS], "description": "the model's validity verdict"},
+                             "verdict": {"type": "string", "enum": list(NAMES), "description": "the model's validity verdict"},
                              "road_class": {"type": "string", "description": "ISO 8608 class of the road, '-' if none"},
                              "gd_n0": _number("m^3", "ISO 8608 Gd(0.1 c/m)"), "distance": _number("m", "along the profile")}
     if layout in PSD_LAYOUTS:
@@ -223,7 +223,7 @@ class CabView:
         if not math.isfinite(age) or age > self.stale_after:
             banner = ("waiting for traction states" if not self.states else
                       f"inputs stale: no new state for {age:.0f} s — the numbers below are old")
-        elif verdict == "invalid":
+        elif verdict == INVALID:
             banner = "the model does not hold here" + (f": {self.reasons}" if self.reasons else "") + " — do not trust η_n"
         return {
             "eta_n": _clean(eta), "verdict": verdict, "stamp": _clean(stamp), "age_s": _clean(age) if math.isfinite(age) else None,

@@ -28,7 +28,7 @@ the verdict to ``caution`` or ``invalid``:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any, NamedTuple, cast
 
 import numpy as np
@@ -42,11 +42,31 @@ from .tyre import Tyre
 
 OK, CAUTION, INVALID = "ok", "caution", "invalid"
 LEVELS = (OK, CAUTION, INVALID)
+UNJUDGED = "unjudged"  # a frame no verdict was made for: its header's validity is NaN
+NAMES = (*LEVELS, UNJUDGED)  # every name verdict_name gives
 
 
-def verdict_name(code: float, missing: str = "") -> str:
-    """The verdict of a frame header's validity code (ok, caution, invalid), ``missing`` for NaN (not judged)."""
-    return missing if math.isnan(code) else LEVELS[int(code)]
+def verdict_name(code: float) -> str:
+    """The verdict of a frame header's validity code: ok, caution, invalid for 0, 1, 2, unjudged for
+    NaN (the one name of every printout, page, table and count); ValueError for any other code."""
+    if math.isnan(code):
+        return UNJUDGED
+    if code in (0.0, 1.0, 2.0):
+        return LEVELS[int(code)]
+    raise ValueError(f"validity code {code!r} is none of 0 (ok), 1 (caution), 2 (invalid) or NaN (unjudged)")
+
+
+def verdict_counts(codes: Iterable[float]) -> dict[str, int]:
+    """How many of the validity ``codes`` are of each verdict name (NAMES, every one present)."""
+    counts = dict.fromkeys(NAMES, 0)
+    for code in codes:
+        counts[verdict_name(code)] += 1
+    return counts
+
+
+def counts_text(counts: Mapping[str, int]) -> str:
+    """"3 ok, 0 caution, 1 invalid" of ``verdict_counts`` (", 2 unjudged" after it only when there are some)."""
+    return ", ".join(f"{counts.get(n, 0)} {n}" for n in NAMES if n != UNJUDGED or counts.get(UNJUDGED))
 
 
 LIFT_OFF = (1e-3, 0.02)

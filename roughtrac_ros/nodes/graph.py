@@ -34,7 +34,7 @@ from ..graph.vehicle import (
     wheel_summary,
 )
 from ..model.errors import RoughtracError
-from ..model.validity import LEVELS
+from ..model.validity import verdict_name
 from .common import FRAME_QOS, init_context, topic
 from .efficiency_estimator import EfficiencyEstimator, ManagedEfficiencyEstimator
 from .enveloping_filter import EnvelopingFilter, ManagedEnvelopingFilter
@@ -92,7 +92,7 @@ class TractionMonitor(Node):
             f"[{self.label}] seq {int(h.sequence):5d}  class {iso_letter(v('iso_class'))}  "
             f"V {v('speed'):5.2f} m/s  slip {v('slip'):.3f}  p {v('inflation_pressure') / 1e3:6.1f} kPa  "
             f"E[DBP] {v('dbp_mean'):7.1f} N  σ {v('dbp_std'):6.2f} N  η {v('eta'):.4f}  η_n {v('eta_n'):.4f}  "
-            f"[{verdict_word(h.validity)}]",
+            f"[{verdict_name(h.validity)}]",
             file=self.out, flush=True,
         )
 
@@ -102,11 +102,6 @@ def vehicle_rate(spec: VehicleSpec) -> float:
     from ..graph.config import defaults
 
     return float(spec.parameters.get("vehicle_rate", defaults()["vehicle_rate"]))
-
-
-def verdict_word(code: float) -> str:
-    """The verdict of a header's validity code, as predict prints it ('unjudged' for NaN)."""
-    return LEVELS[int(code)] if code == code and 0 <= int(code) < len(LEVELS) else "unjudged"
 
 
 class VehicleMonitor(Node):
@@ -198,7 +193,7 @@ class VehicleMonitor(Node):
         self._last = now
         wheels = "  ".join(f"{n} {e:.4f}" for n, e in zip(table.labels, table.column("eta_n")))
         print(f"[vehicle] seq {seq:5d}  V {state.header.speed:5.2f} m/s  η_n {state.field('eta_n'):.4f} "
-              f"[{verdict_word(state.header.validity)}]  |  {wheels}",
+              f"[{verdict_name(state.header.validity)}]  |  {wheels}",
               file=self.out, flush=True)
 
 

@@ -22,9 +22,9 @@ from std_msgs.msg import Float64, Float64MultiArray
 from ..graph import frames
 from ..graph.vehicle import VehicleStage
 from ..model.errors import RoughtracError
-from ..model.validity import LEVELS
+from ..model.validity import CAUTION, INVALID, verdict_name
 from .codec import encode
-from .common import ERROR, OK, WARN, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode, spin_main
+from .common import ERROR, OK, WARN, NodeLogic, RateMeter, node_classes
 from .params import COMMON, VEHICLE
 
 
@@ -88,29 +88,18 @@ class VehicleEfficiencyLogic(NodeLogic[VehicleStage, tuple[tuple[str, ...], floa
         values |= {"eta_n": vehicle.field("eta_n"), "eta": vehicle.field("eta"), "power_in_w": vehicle.field("power_in"),
                    "power_out_w": vehicle.field("power_out")}
         values |= {f"eta_n_{name}": float(e) for name, e in zip(table.labels, table.column("eta_n"))}
-        verdict = vehicle.header.validity
-        worst = [n for n, v in zip(table.labels, table.column("validity")) if v == verdict]
-        if verdict == 2:
+        verdict = verdict_name(vehicle.header.validity)
+        worst = [n for n, v in zip(table.labels, table.column("validity")) if verdict_name(v) == verdict]
+        if verdict == INVALID:
             return ERROR, f"vehicle η_n {vehicle.field('eta_n'):.3f}, but the model is invalid at {', '.join(worst)}", values
-        if verdict == 1:
+        if verdict == CAUTION:
             return WARN, f"vehicle η_n {vehicle.field('eta_n'):.3f} with caution at {', '.join(worst)}", values
         if stage.skipped:
             return WARN, f"{stage.skipped} ticks without a state of every wheel younger than vehicle_max_age", values
-        level = LEVELS[int(verdict)] if verdict == verdict else "unknown"
-        return OK, f"vehicle η_n {vehicle.field('eta_n'):.3f} over {len(table.labels)} driven wheels ({level})", values
+        return OK, f"vehicle η_n {vehicle.field('eta_n'):.3f} over {len(table.labels)} driven wheels ({verdict})", values
 
 
-class VehicleEfficiency(VehicleEfficiencyLogic, RoughtracNode):
-    """The plain node."""
-
-
-class ManagedVehicleEfficiency(VehicleEfficiencyLogic, ManagedRoughtracNode):
-    """The lifecycle node."""
-
-
-def main(args: list[str] | None = None) -> int:
-    """Console script ``vehicle_efficiency`` (``--managed`` for the lifecycle node)."""
-    return spin_main(VehicleEfficiency, ManagedVehicleEfficiency, args)
+VehicleEfficiency, ManagedVehicleEfficiency, main = node_classes(VehicleEfficiencyLogic)
 
 
 if __name__ == "__main__":
