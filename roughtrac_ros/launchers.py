@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+from collections.abc import Callable
 
 NODES = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator", "vehicle_efficiency",
          "preview_estimator")
@@ -25,31 +26,20 @@ def _launch(node: str) -> int:
     return int(importlib.import_module(f"roughtrac_ros.nodes.{node}").main() or 0)
 
 
-def profile_publisher() -> int:
-    """``profile_publisher``."""
-    return _launch("profile_publisher")
+def _script(node: str) -> Callable[[], int]:
+    """The console script ``node`` (setup.py names it ``launchers:<node>``)."""
+
+    def script() -> int:
+        return _launch(node)
+
+    script.__name__ = script.__qualname__ = node
+    script.__doc__ = f"``{node}``."
+    return script
 
 
-def enveloping_filter() -> int:
-    """``enveloping_filter``."""
-    return _launch("enveloping_filter")
-
-
-def tyre_response() -> int:
-    """``tyre_response``."""
-    return _launch("tyre_response")
-
-
-def efficiency_estimator() -> int:
-    """``efficiency_estimator``."""
-    return _launch("efficiency_estimator")
-
-
-def vehicle_efficiency() -> int:
-    """``vehicle_efficiency``."""
-    return _launch("vehicle_efficiency")
-
-
-def preview_estimator() -> int:
-    """``preview_estimator``."""
-    return _launch("preview_estimator")
+profile_publisher = _script("profile_publisher")
+enveloping_filter = _script("enveloping_filter")
+tyre_response = _script("tyre_response")
+efficiency_estimator = _script("efficiency_estimator")
+vehicle_efficiency = _script("vehicle_efficiency")
+preview_estimator = _script("preview_estimator")

@@ -14,7 +14,7 @@ import collections
 import sys
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, Generic, Protocol, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, Protocol, TypeVar, cast
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
@@ -499,3 +499,26 @@ def spin_main(plain: Callable[[], Node], managed: Callable[[], Node] | None = No
         try_shutdown()
         watchdog.cancel()
     return 0
+
+
+class NodeMain(Protocol):
+    """A node's console script: ``main(args=None)`` → exit status."""
+
+    def __call__(self, args: list[str] | None = None) -> int: ...
+
+
+def node_classes(logic: type[NodeLogic[Any, Any]]) -> tuple[type[RoughtracNode], type[ManagedRoughtracNode], NodeMain]:
+    """A node module's tail, made once: the plain node (``logic`` on ``RoughtracNode``), the lifecycle
+    node (on ``ManagedRoughtracNode``), both named after ``logic`` without "Logic", and the console
+    script's ``main`` that runs one of them (``--managed`` for the lifecycle one; exit status 0 or 2)."""
+    name, module = logic.__name__.removesuffix("Logic"), logic.__module__
+    plain = cast("type[RoughtracNode]", type(name, (logic, RoughtracNode), {
+        "__doc__": "The plain node.", "__module__": module, "__qualname__": name}))
+    managed = cast("type[ManagedRoughtracNode]", type(f"Managed{name}", (logic, ManagedRoughtracNode), {
+        "__doc__": "The lifecycle node.", "__module__": module, "__qualname__": f"Managed{name}"}))
+
+    def main(args: list[str] | None = None) -> int:
+        return spin_main(plain, managed, args)
+
+    main.__module__, main.__doc__ = module, f"Console script ``{logic.NAME}`` (``--managed`` for the lifecycle node)."
+    return plain, managed, main

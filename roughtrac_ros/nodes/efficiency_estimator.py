@@ -34,11 +34,9 @@ from .common import (
     OK,
     SENSOR_QOS,
     WARN,
-    ManagedRoughtracNode,
     NodeLogic,
     RateMeter,
-    RoughtracNode,
-    spin_main,
+    node_classes,
     stamp_of,
     topic,
 )
@@ -162,17 +160,7 @@ class EfficiencyEstimatorLogic(NodeLogic[EfficiencyStage, TyreConfig]):
         return OK, f"η_n {float(pred.eta_n):.3f} on class {iso_letter(h.iso_class)}", values
 
 
-class EfficiencyEstimator(EfficiencyEstimatorLogic, RoughtracNode):
-    """The plain node."""
-
-
-class ManagedEfficiencyEstimator(EfficiencyEstimatorLogic, ManagedRoughtracNode):
-    """The lifecycle node."""
-
-
-def main(args: list[str] | None = None) -> int:
-    """Console script ``efficiency_estimator`` (``--managed`` for the lifecycle node)."""
-    return spin_main(EfficiencyEstimator, ManagedEfficiencyEstimator, args)
+EfficiencyEstimator, ManagedEfficiencyEstimator, main = node_classes(EfficiencyEstimatorLogic)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ from ..graph.profile import iso_letter
 from ..graph.tyre import EnvelopeStage, TyreConfig
 from ..model.errors import RoughtracError
 from .codec import encode
-from .common import OK, SENSOR_QOS, WARN, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode, spin_main, stamp_of, topic
+from .common import OK, SENSOR_QOS, WARN, NodeLogic, RateMeter, node_classes, stamp_of, topic
 from .params import COMMON, ENVELOPE, TRACK, TYRE
 
 RELEASE_PERIOD = 0.02  # s: how often a wheel behind its ranger looks for the frames it has reached
@@ -98,17 +98,7 @@ class EnvelopingFilterLogic(NodeLogic[EnvelopeStage, TyreConfig]):
         return OK, f"enveloping ({kind}) at {pressure / 1e3:.1f} kPa", values
 
 
-class EnvelopingFilter(EnvelopingFilterLogic, RoughtracNode):
-    """The plain node."""
-
-
-class ManagedEnvelopingFilter(EnvelopingFilterLogic, ManagedRoughtracNode):
-    """The lifecycle node."""
-
-
-def main(args: list[str] | None = None) -> int:
-    """Console script ``enveloping_filter`` (``--managed`` for the lifecycle node)."""
-    return spin_main(EnvelopingFilter, ManagedEnvelopingFilter, args)
+EnvelopingFilter, ManagedEnvelopingFilter, main = node_classes(EnvelopingFilterLogic)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ from ..graph import frames
 from ..graph.points import cloud_of
 from ..graph.preview import PREFIX, PreviewChain, PreviewConfig
 from .codec import encode
-from .common import OK, SENSOR_QOS, WARN, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode, spin_main, stamp_of
+from .common import OK, SENSOR_QOS, WARN, NodeLogic, RateMeter, node_classes, stamp_of
 from .params import BAND, COMMON, ENVELOPE, OPERATING, PREVIEW, PROFILE, TYRE
 
 CHAIN_TOPICS = ("roughness/preview_psd", PREFIX + "roughness/enveloped_psd", PREFIX + "roughness/response_psd",
@@ -123,17 +123,7 @@ class PreviewEstimatorLogic(NodeLogic[PreviewChain, PreviewConfig]):
         return OK, f"{len(stage.checks)} preview(s) checked, η_n error up to {values['eta_n_error_max']:.3f}", values
 
 
-class PreviewEstimator(PreviewEstimatorLogic, RoughtracNode):
-    """The plain node."""
-
-
-class ManagedPreviewEstimator(PreviewEstimatorLogic, ManagedRoughtracNode):
-    """The lifecycle node."""
-
-
-def main(args: list[str] | None = None) -> int:
-    """Console script ``preview_estimator`` (``--managed`` for the lifecycle node)."""
-    return spin_main(PreviewEstimator, ManagedPreviewEstimator, args)
+PreviewEstimator, ManagedPreviewEstimator, main = node_classes(PreviewEstimatorLogic)
 
 
 if __name__ == "__main__":

@@ -31,11 +31,9 @@ from .common import (
     RANGE_QOS,
     SENSOR_QOS,
     WARN,
-    ManagedRoughtracNode,
     NodeLogic,
     RateMeter,
-    RoughtracNode,
-    spin_main,
+    node_classes,
     stamp_of,
     topic,
 )
@@ -159,17 +157,7 @@ class ProfilePublisherLogic(NodeLogic[ProfileStage, ProfileConfig]):
         return level, message, values
 
 
-class ProfilePublisher(ProfilePublisherLogic, RoughtracNode):
-    """The plain node."""
-
-
-class ManagedProfilePublisher(ProfilePublisherLogic, ManagedRoughtracNode):
-    """The lifecycle node."""
-
-
-def main(args: list[str] | None = None) -> int:
-    """Console script ``profile_publisher`` (``--managed`` for the lifecycle node)."""
-    return spin_main(ProfilePublisher, ManagedProfilePublisher, args)
+ProfilePublisher, ManagedProfilePublisher, main = node_classes(ProfilePublisherLogic)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ from ..graph.frames import Header
 from ..graph.profile import iso_letter
 from ..graph.tyre import ResponseStage, TyreConfig, near_resonance, resonance_ratio
 from .codec import encode
-from .common import OK, WARN, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode, spin_main, topic
+from .common import OK, WARN, NodeLogic, RateMeter, node_classes, topic
 from .params import COMMON, TYRE
 
 
@@ -67,17 +67,7 @@ class TyreResponseLogic(NodeLogic[ResponseStage, TyreConfig]):
         return OK, f"f_n {fn:.2f} Hz", values
 
 
-class TyreResponse(TyreResponseLogic, RoughtracNode):
-    """The plain node."""
-
-
-class ManagedTyreResponse(TyreResponseLogic, ManagedRoughtracNode):
-    """The lifecycle node."""
-
-
-def main(args: list[str] | None = None) -> int:
-    """Console script ``tyre_response`` (``--managed`` for the lifecycle node)."""
-    return spin_main(TyreResponse, ManagedTyreResponse, args)
+TyreResponse, ManagedTyreResponse, main = node_classes(TyreResponseLogic)
 
 
 if __name__ == "__main__":

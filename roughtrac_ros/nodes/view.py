@@ -30,7 +30,7 @@ from std_msgs.msg import Float64MultiArray
 from ..graph import frames, view
 from ..graph.view import CabView, StateJson
 from ..live_view import CabServer, FoxgloveChannels
-from .common import DIAGNOSTICS_QOS, OK, ManagedRoughtracNode, NodeLogic, RateMeter, RoughtracNode, spin_main
+from .common import DIAGNOSTICS_QOS, OK, NodeLogic, RateMeter, node_classes
 from .executor import LeanExecutor
 from .params import COMMON, VIEW
 
@@ -192,17 +192,7 @@ class ViewThread:
         self.node.destroy_node()
 
 
-class View(ViewLogic, RoughtracNode):
-    """The plain node."""
-
-
-class ManagedView(ViewLogic, ManagedRoughtracNode):
-    """The lifecycle node."""
-
-
-def main(args: list[str] | None = None) -> int:
-    """Console script ``roughtrac_view`` (``--managed`` for the lifecycle node)."""
-    return spin_main(View, ManagedView, args)
+View, ManagedView, main = node_classes(ViewLogic)
 
 
 if __name__ == "__main__":
