@@ -119,7 +119,7 @@ def test_samples_are_small_documented_and_in_both_storages():
 
 def test_sample_bags_hold_the_vehicle_topics():
     with BagReader(BAGS / "rough2_310kPa_3mps") as bag:
-        # a rig's bag: its ranger is on a fixed mount, so it has no imu, and no lidar
+        # a rig's bag: its ranger hangs at a fixed height, so it has no imu, and no lidar
         assert {c.topic: c.msgtype for c in bag.connections.values()} == {f"/{t}": m for t, m in INPUT_TYPES.items()
                                                                            if t not in ("imu", "points")}
         assert 37.0 < bag.duration_s <= 38.0

@@ -106,11 +106,11 @@ def test_a_batch_row_of_a_bag_with_an_imu_is_inertial():
 
     bag = BAGS / "body_classC_10mps"
     windows, _, summary = bag_rows(bag, defaults(), "van")
-    assert summary["mount"] == "inertial"
+    assert summary["height_reference"] == "inertial"
     want = replay_offline(bag, None, defaults(), progress=False)
     assert [w["eta_n"] for w in windows] == [e.eta_n for e in want.estimates]
     _, _, fixed = bag_rows(bag, defaults() | {"use_imu": False}, "van")
-    assert fixed["mount"] == "fixed"
+    assert fixed["height_reference"] == "fixed"
 
 
 @needs("pyarrow", "distributed", "rosbags")
@@ -124,7 +124,7 @@ def test_batch_writes_a_summary_per_bag_and_a_failures_table(fleet):
     assert one["windows"] == want["windows"] and one["eta_n_mean"] == pytest.approx(want["eta_n_mean"], rel=1e-12)
     assert one["messages"] == want["messages"] and one["road_class"] == want["road_class"]
     assert bags["four_wheel_classC"]["wheels"] == 4
-    assert one["mount"] == "fixed" and bags["four_wheel_classC"]["mount"] == "fixed"  # rig-style rangers, no imu
+    assert one["height_reference"] == "fixed" and bags["four_wheel_classC"]["height_reference"] == "fixed"  # rig-style rangers, no imu
     (failure,) = dataset.plain(tables["failures"]).to_pylist()
     assert Path(failure["bag"]).name == "broken_run" and failure["vehicle"] == "tractor"
     assert "\n" not in failure["error"] and "broken_run" in failure["error"] and "internal error" not in failure["error"]
@@ -582,7 +582,7 @@ def test_every_table_reads_by_glob_with_its_columns_even_when_empty(tmp_path):
 
 
 # One line per format, never edited: other columns are a new FORMAT and a new line here.
-FORMATS = {"roughtrac-batch 3": "514a4cb275e6d3e1"}
+FORMATS = {"roughtrac-batch 3": "514a4cb275e6d3e1", "roughtrac-batch 4": "99342b6628dbee84"}
 
 
 @needs("pyarrow", "distributed", "rosbags")

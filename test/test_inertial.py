@@ -1,5 +1,5 @@
 """Inertial profiling (model/inertial.py, README "Sensors"): the filter against lsim and closed
-forms, the geometry against rotation matrices, the stage's mounts, and the bouncing-body bags."""
+forms, the geometry against rotation matrices, the stage's height references, and the bouncing-body bags."""
 
 from __future__ import annotations
 
@@ -15,13 +15,13 @@ from scipy import signal
 from scipy.spatial.transform import Rotation
 
 from roughtrac_ros.graph.config import defaults
-from roughtrac_ros.graph.profile import FIXED_MOUNT, ProfileConfig, ProfileStage
+from roughtrac_ros.graph.profile import FIXED_HEIGHT, ProfileConfig, ProfileStage
 from roughtrac_ros.model.errors import RoughtracError
 from roughtrac_ros.model.geometry import unit_quaternion, world_z
 from roughtrac_ros.model.inertial import (
     ZETA,
     DirectHighPass,
-    InertialMount,
+    ImuSetup,
     InertialProfiler,
     cutoff,
     step,
@@ -53,7 +53,7 @@ def test_a_section_step_is_lsim_with_an_input_linear_between_samples(w, dt, seed
 def test_twice_integrated_sine_acceleration_is_the_high_passed_sine(f):
     """a = −A ω² sin ωt is the height A sin ωt; after settling the estimate is H(iω) of it."""
     amplitude, speed, wavelength = 0.02, 5.0, 20.0
-    prof = InertialProfiler(InertialMount((0.0, 0.0, 0.0), wavelength), 0.5)
+    prof = InertialProfiler(ImuSetup((0.0, 0.0, 0.0), wavelength), 0.5)
     omega = 2 * math.pi * f
     t = np.arange(0.0, 30.0, 1 / 200.0)
     accel = -amplitude * omega**2 * np.sin(omega * t)
@@ -110,7 +110,7 @@ def test_a_bouncing_pitching_body_cancels_and_only_the_road_is_high_passed():
         - 0.01 * (2 * math.pi * 0.9) ** 2 * np.sin(2 * math.pi * 0.9 * t + 1.0)
     pitch = 0.01 * np.sin(2 * math.pi * 1.1 * t)
     road = 0.01 * np.sin(2 * math.pi * speed * t / 3.0) + 0.004 * np.sin(2 * math.pi * speed * t / 0.7)
-    prof = InertialProfiler(InertialMount(lever, wavelength), 0.5)
+    prof = InertialProfiler(ImuSetup(lever, wavelength), 0.5)
     imu_k, range_k = np.arange(0, t.size, 5), np.arange(0, t.size, 4)
     events = sorted([(t[k], 0, k) for k in imu_k] + [(t[k], 1, k) for k in range_k])
     heights, stamps = [], []
@@ -151,32 +151,32 @@ def _drive_stage(stage, seconds, imu_until=math.inf, speed=5.0, saturate_at=None
             stage.on_range(t, 0.5 + rng.normal(0.0, 0.003), 0.05, 2.0, t)
 
 
-def test_without_an_imu_the_mount_is_fixed_and_says_so():
+def test_without_an_imu_the_height_reference_is_fixed_and_says_so():
     stage = _stage()
     _drive_stage(stage, 6.0, imu_until=0.0)
-    m = stage.mount_values()
-    assert m["mount"] == "fixed" and m["mount_note"] == FIXED_MOUNT and m["imu_samples"] == 0
+    m = stage.profiler_values()
+    assert m["height_reference"] == "fixed" and m["height_reference_note"] == FIXED_HEIGHT and m["imu_samples"] == 0
     assert m["readings_fixed"] == 1500
 
 
 def test_with_an_imu_readings_wait_for_the_filter_then_are_inertial():
     stage = _stage()
     _drive_stage(stage, 8.0)
-    m = stage.mount_values()
+    m = stage.profiler_values()
     settle = 4.0 / (ZETA * cutoff(5.0, 20.0))
-    assert m["mount"] == "inertial" and "mount_note" not in m
+    assert m["height_reference"] == "inertial" and "height_reference_note" not in m
     assert m["readings_settling"] == pytest.approx(settle * 250, abs=2)
     assert m["imu_rate_hz"] == pytest.approx(200.0) and m["imu_saturated"] == 0
     assert stage.stream.resets == 0  # settling readings never started a profile to restart
 
 
-def test_an_imu_that_stops_restarts_the_profile_on_a_fixed_mount_and_warns():
+def test_an_imu_that_stops_restarts_the_profile_at_a_fixed_height_and_warns():
     lines: list[str] = []
     stage = ProfileStage(ProfileConfig.build(defaults() | {"source": "range"}), lines.append)
     _drive_stage(stage, 12.0, imu_until=8.0)
-    m = stage.mount_values()
-    assert m["mount"] == "mixed" and "stale" in m["mount_note"]
-    assert stage.stream.resets == 1 and any("fixed mount" in line for line in lines)
+    m = stage.profiler_values()
+    assert m["height_reference"] == "mixed" and "stale" in m["height_reference_note"]
+    assert stage.stream.resets == 1 and any("fixed height" in line for line in lines)
 
 
 def test_an_imu_on_another_clock_is_never_used_and_the_note_says_so():
@@ -187,15 +187,15 @@ def test_an_imu_on_another_clock_is_never_used_and_the_note_says_so():
     for k in range(500):
         stage.on_odom(5.0, k / 250.0, k / 250.0)
         stage.on_range(k / 250.0, 0.5, 0.05, 2.0, k / 250.0)
-    m = stage.mount_values()
-    assert m["mount"] == "fixed" and m["readings_inertial"] == 0 and "no imu sample came within" in m["mount_note"]
+    m = stage.profiler_values()
+    assert m["height_reference"] == "fixed" and m["readings_inertial"] == 0 and "no imu sample came within" in m["height_reference_note"]
 
 
 def test_use_imu_false_ignores_the_imu():
     stage = _stage(use_imu=False)
     _drive_stage(stage, 4.0)
-    m = stage.mount_values()
-    assert m["mount"] == "fixed" and "use_imu is false" in m["mount_note"] and m["readings_inertial"] == 0
+    m = stage.profiler_values()
+    assert m["height_reference"] == "fixed" and "use_imu is false" in m["height_reference_note"] and m["readings_inertial"] == 0
 
 
 def test_saturation_is_counted_and_a_non_finite_imu_refused():
@@ -209,11 +209,11 @@ def test_saturation_is_counted_and_a_non_finite_imu_refused():
 
 def test_the_lever_arm_and_cutoff_are_validated():
     with pytest.raises(RoughtracError, match="lever arm"):
-        InertialMount((0.0, float("inf"), 0.0), 20.0)
+        ImuSetup((0.0, float("inf"), 0.0), 20.0)
     with pytest.raises(RoughtracError, match="cutoff wavelength"):
-        InertialMount((0.0, 0.0, 0.0), 0.0)
-    assert ProfileConfig.build(defaults() | {"imu_cutoff_wavelength": 35.0}).mount.cutoff_wavelength == 35.0
-    assert ProfileConfig.build(defaults() | {"window_length": 30.0}).mount.cutoff_wavelength == 30.0
+        ImuSetup((0.0, 0.0, 0.0), 0.0)
+    assert ProfileConfig.build(defaults() | {"imu_cutoff_wavelength": 35.0}).imu_setup.cutoff_wavelength == 35.0
+    assert ProfileConfig.build(defaults() | {"window_length": 30.0}).imu_setup.cutoff_wavelength == 30.0
 
 
 # ------------------------------------------------------------------------------- the sample bags
@@ -259,9 +259,9 @@ def test_with_the_imu_the_bouncing_body_reads_the_road(body_run):
     within 5 % of its first 100 m (the 20 m high-pass takes a little of the IRI's long waves)."""
     run, r, _ = body_run
     s = r.summary()
-    assert s["mount"]["mount"] == "inertial" and s["mount"]["imu_restarts"] == 0
+    assert s["profiler"]["height_reference"] == "inertial" and s["profiler"]["imu_restarts"] == 0
     assert s["classes"] == {run.road_class: s["windows"]}
-    gd, iri = _truth(run, s["mount"]["readings_settling"])
+    gd, iri = _truth(run, s["profiler"]["readings_settling"])
     assert _gd(r) == pytest.approx(gd, rel=0.05)
     assert r.iri[0].field("iri") == pytest.approx(iri, rel=0.05)
 
@@ -270,23 +270,23 @@ def test_with_the_imu_the_bouncing_body_reads_the_road(body_run):
 def test_without_the_imu_the_body_reads_as_road_and_the_summary_says_why(body_run):
     run, _, r = body_run
     s = r.summary()
-    assert s["mount"]["mount"] == "fixed" and "use_imu is false" in s["mount"]["mount_note"]
-    gd, iri = _truth(run, 0)  # a fixed mount's profile starts at the first reading
+    assert s["profiler"]["height_reference"] == "fixed" and "use_imu is false" in s["profiler"]["height_reference_note"]
+    gd, iri = _truth(run, 0)  # a fixed height's profile starts at the first reading
     assert _gd(r) > 1.1 * gd  # the body's bounce reads as rougher road (measured: 1.12 to 1.53 ×)
     assert r.iri[0].field("iri") > 1.2 * iri  # (measured: 1.29 to 1.89 ×)
 
 
 @needs("rosbags")
-def test_the_cli_line_states_the_mount(capsys):
+def test_the_cli_line_states_the_height_reference(capsys):
     from roughtrac_ros.cli import main
 
     assert main(["replay", str(BAGS / "body_classC_5mps"), "--no-output", "--no-progress", "-p", "imu_lever_x:=0.6",
                  "-p", "imu_lever_z:=-0.2"]) == 0
     out = capsys.readouterr()
-    assert "ranger mount: inertial (imu 200 Hz, 0 saturated, high-pass at 20 m" in out.out
+    assert "ranger height: inertial (imu 200 Hz, 0 saturated, high-pass at 20 m" in out.out
     assert main(["replay", str(BAGS / "rough1_34kPa_3mps"), "--no-output", "--no-progress", "--json"]) == 0
     got = capsys.readouterr()
-    assert json.loads(got.out)["mount"]["mount_note"] == FIXED_MOUNT
+    assert json.loads(got.out)["profiler"]["height_reference_note"] == FIXED_HEIGHT
 
 
 # ------------------------------------------------------------- glitches and an IMU that contradicts itself
@@ -353,8 +353,8 @@ def test_a_glitch_reaches_no_output(tmp_path, capsys, value, count):
             assert math.isfinite(number) and abs(number) < 1e12, (where, number)  # stamps are 1.7e9 s; the glitch 1e97
     assert all(0.0 < s["iri"] < 30.0 for s in summary["iri_segments"])  # the road's own: 8 m/km (README)
     assert summary["road_class"] == "C" and 0.0 < summary["eta_n_min"] <= summary["eta_n_max"] < 1.0
-    m = summary["mount"]
-    assert m["mount"] == "inertial" and m["imu_saturated"] == count and m["imu_restarts"] == 1
+    m = summary["profiler"]
+    assert m["height_reference"] == "inertial" and m["imu_saturated"] == count and m["imu_restarts"] == 1
     assert "not integrated" in got.err  # the replay's warning line
     with BagReader(out, {}) as written:
         kinds: dict[str, int] = {}
@@ -409,25 +409,27 @@ def fixed_body_run():
 @pytest.mark.parametrize("case", IMU_FAULTS, ids=list(IMU_FAULTS))
 def test_an_imu_that_contradicts_itself_is_not_believed(tmp_path, capsys, case, fixed_body_run):
     """An IMU whose orientation puts gravity sideways, one too slow for the band, a dead or stuck
-    accelerometer, repeated stamps: each falls back to the fixed mount with one line saying why
-    (the summary's mount_note, the console's mount line, /diagnostics' imu_fault), and the class C
-    road reads as the fixed mount reads it (C), not the class A of a believed IMU."""
+    accelerometer, repeated stamps: each falls back to the fixed height with one line saying why
+    (the summary's height_reference_note, the console's ranger height line, /diagnostics'
+    imu_fault), and the class C road reads as the fixed height reads it (C), not the class A of a
+    believed IMU."""
     from roughtrac_ros.cli import main
 
     edit, words = IMU_FAULTS[case]
     bag = _rewrite_imu(BAGS / "body_classC_5mps", tmp_path / "imu", edit)
     r = replay_offline(bag, None, defaults() | INERTIAL, progress=False)
     s = r.summary()
-    m = s["mount"]
-    assert m["mount"] == "fixed" and m["readings_inertial"] == 0, m
-    assert words in m["imu_fault"] and m["mount_note"] == f"fixed mount: {m['imu_fault']}, so the ranger was taken on a fixed mount"
+    m = s["profiler"]
+    assert m["height_reference"] == "fixed" and m["readings_inertial"] == 0, m
+    assert words in m["imu_fault"]
+    assert m["height_reference_note"] == f"fixed: {m['imu_fault']}, so the ranger was taken at a fixed height"
     assert s["road_class"] == "C" and "A" not in s["classes"]
-    # Every window on the fixed mount; the first second (a stuck accelerometer's judging) may cost one.
+    # Every window at the fixed height; the first second (a stuck accelerometer's judging) may cost one.
     assert fixed_body_run.summary()["windows"] - 1 <= s["windows"] <= fixed_body_run.summary()["windows"]
     args = ["-p", "imu_lever_x:=0.6", "-p", "imu_lever_z:=-0.2"]
     assert main(["replay", str(bag), "--no-output", "--no-progress", *args]) == 0
     out = capsys.readouterr()
-    assert f"ranger mount: {m['mount_note']}" in out.out and out.out.count(words) == 1
+    assert f"ranger height: {m['height_reference_note']}" in out.out and out.out.count(words) == 1
     assert "imu: not used from t =" in out.err  # the stage's warning, as the node logs it
 
 
@@ -493,6 +495,6 @@ def test_the_live_profile_publisher_publishes_no_glitch():
         assert iri and all(0.0 < v < 100.0 for v in iri), iri
         _, _, values = node.diagnostic_values()
         # best effort: a loaded machine may drop a sample, never a glitch into the profile
-        assert values["imu_saturated"] in (1, 2) and values["imu_restarts"] == 1 and values["mount"] == "inertial"
+        assert values["imu_saturated"] in (1, 2) and values["imu_restarts"] == 1 and values["height_reference"] == "inertial"
     finally:
         graph.close()

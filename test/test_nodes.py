@@ -306,7 +306,7 @@ def test_bad_sensor_messages_are_rejected_not_fatal(graph):
 
 def test_the_profile_publisher_takes_an_imu_and_reports_its_health(graph):
     """Over DDS: imu at 200 Hz beside the ranger at 250 Hz, a still body; /diagnostics' values say
-    inertial, the IMU's rate and nothing saturated; without the imu they state the fixed mount."""
+    inertial, the IMU's rate and nothing saturated; without the imu they state the fixed height."""
     from sensor_msgs.msg import Imu
 
     node = graph.add(ProfilePublisher, source="range", speed=5.0)
@@ -337,9 +337,9 @@ def test_the_profile_publisher_takes_an_imu_and_reports_its_health(graph):
     graph.spin_for(1.5)  # three stale_timeouts after the last sample
     _, _, values = node.diagnostic_values()
     # best effort: a loaded machine may drop a few of the 1200 samples, which the rate then shows
-    assert values["mount"] == "inertial" and values["imu_samples"] >= 1000, values
+    assert values["height_reference"] == "inertial" and values["imu_samples"] >= 1000, values
     assert values["imu_rate_hz"] == pytest.approx(200.0, rel=0.1) and values["imu_saturated"] == 0
     assert values["readings_settling"] > 0 and values["imu_stale"]  # it stopped more than stale_timeout ago
     bare = graph.add(ProfilePublisher, source="range")
     _, _, values = bare.diagnostic_values()
-    assert values["mount"] == "fixed" and "no imu" in values["mount_note"]
+    assert values["height_reference"] == "fixed" and "no imu" in values["height_reference_note"]

@@ -17,7 +17,7 @@ from roughtrac_ros.graph.errors import FrameError
 from roughtrac_ros.graph.points import FLOAT32, FLOAT64, Cloud, decode_xyz
 from roughtrac_ros.graph.preview import PreviewConfig, PreviewStage
 from roughtrac_ros.model.geometry import rpy_matrix
-from roughtrac_ros.model.preview import Mount, Pose, TrackMap
+from roughtrac_ros.model.preview import LidarExtrinsics, Pose, TrackMap
 
 
 def _pack(xyz: np.ndarray, rows: int, kinds: tuple[int, int, int], order: str, pad: int, row_pad: int,
@@ -109,7 +109,7 @@ def test_returns_land_on_the_track_at_their_road_distance_whatever_the_pose_and_
     world[:, 2] = road(odometer + s)
     pose_r = rpy_matrix(0.0, 0.02, heading)  # a vehicle pitched 0.02 rad nose down, heading 30°
     q = _quaternion(pose_r)
-    mount = Mount((1.2, 0.1, 1.6), (0.05, 0.3, -0.1))
+    mount = LidarExtrinsics((1.2, 0.1, 1.6), (0.05, 0.3, -0.1))
     base = (world - p) @ pose_r  # R^T (P − p)
     sensor = (base - np.array(mount.translation)) @ mount.matrix
     track = TrackMap(0.05, 0.0, 0.25)
@@ -131,7 +131,7 @@ def _quaternion(r: np.ndarray) -> tuple[float, float, float, float]:
 
 def test_range_gating_the_band_and_a_hole_are_counted():
     track = TrackMap(0.05, 0.0, 0.25)
-    mount = Mount((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    mount = LidarExtrinsics((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
     s = np.concatenate([np.linspace(0.5, 10.0, 2000), np.linspace(13.0, 20.0, 1000)])  # no returns from 10 to 13 m
     xyz = np.column_stack([s, np.zeros_like(s), np.full_like(s, -1.0)])
     wide = np.array([[5.0, 2.0, -1.0]])
@@ -145,7 +145,7 @@ def test_the_range_gate_counts_and_excludes_returns_outside_it():
     """Returns nearer than points_min_range (the vehicle itself) and farther than points_max_range
     are counted and reach no bin, whatever their height; those inside are kept."""
     track = TrackMap(0.05, 0.0, 0.25)
-    mount = Mount((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    mount = LidarExtrinsics((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
     inside = np.column_stack([np.linspace(3.0, 30.0, 900), np.zeros(900), np.full(900, -1.0)])  # 3.2..30 m away
     near = np.column_stack([np.linspace(0.2, 1.2, 50), np.zeros(50), np.full(50, 0.5)])  # 0.54..1.3 m: under 1.5 m
     far = np.column_stack([np.linspace(41.0, 60.0, 70), np.zeros(70), np.full(70, 5.0)])  # beyond 40 m
@@ -171,7 +171,7 @@ def _mount_error(mount_rotation: tuple[float, float, float]) -> float:
     says they are: known road points seen through the mount, placed back by the code."""
     from scipy.spatial.transform import Rotation
 
-    mount = Mount((1.0, 0.2, 1.8), mount_rotation)
+    mount = LidarExtrinsics((1.0, 0.2, 1.8), mount_rotation)
     r = Rotation.from_euler("xyz", mount_rotation)  # extrinsic: roll about x, then pitch about y, then yaw about z
     s = np.linspace(4.0, 20.0, 400)
     road = np.column_stack([s, 0.05 * np.sin(s), 0.02 * np.sin(2.0 * s)])  # base frame, on the track
@@ -235,7 +235,7 @@ from roughtrac_ros.bag.replay import replay_offline
 from needs import needs  # the tests that read or write bags need rosbags
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
-MOUNTED = {"points_x": Lidar().mount[0], "points_y": Lidar().mount[1], "points_z": Lidar().mount[2]}
+MOUNTED = {"points_x": Lidar().position[0], "points_y": Lidar().position[1], "points_z": Lidar().position[2]}
 
 
 def test_the_synthetic_lidar_sees_the_scene():
@@ -245,7 +245,7 @@ def test_the_synthetic_lidar_sees_the_scene():
     pts = scan(scene, lidar, (20.0, 0.0), np.random.default_rng(1)).astype(float)
     ok = np.isfinite(pts).all(axis=1)
     assert 10_000 < np.count_nonzero(ok) < pts.shape[0] == len(lidar.rings) * lidar.azimuths
-    world = pts[ok] + np.array([20.0 + lidar.mount[0], lidar.mount[1], lidar.mount[2]])
+    world = pts[ok] + np.array([20.0 + lidar.position[0], lidar.position[1], lidar.position[2]])
     near = np.hypot(pts[ok, 0], pts[ok, 1]) < 30.0
     off = world[near, 2] - scene.at(world[near, 0], world[near, 1])
     assert np.percentile(np.abs(off), 95) < 3 * lidar.noise

@@ -393,7 +393,7 @@ def test_the_vehicle_graph_gives_every_track_the_body_imu_with_its_own_lever_arm
     for k in range(3):
         chain.feed("imu", Reading(10.0 + 0.005 * k, force=(0.0, 0.0, 9.80665), orientation=None), 10.0 + 0.005 * k)
     assert {t: s.imu.samples for t, s in chain.tracks.items()} == {"left": 3, "right": 3}
-    assert chain.tracks["left"].config.mount.lever_arm == (0.6, 0.8, -0.2)
-    assert chain.tracks["right"].config.mount.lever_arm == (0.0, 0.0, 0.0)
-    assert {t: m["mount"] for t, m in offline.summary()["mount"].items()} == {"left": "fixed", "right": "fixed"}
+    assert chain.tracks["left"].config.imu_setup.lever_arm == (0.6, 0.8, -0.2)
+    assert chain.tracks["right"].config.imu_setup.lever_arm == (0.0, 0.0, 0.0)
+    assert {t: m["height_reference"] for t, m in offline.summary()["profilers"].items()} == {"left": "fixed", "right": "fixed"}
 

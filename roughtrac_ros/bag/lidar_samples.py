@@ -30,12 +30,12 @@ RINGS = tuple(float(e) for e in np.concatenate([np.linspace(-25.0, -10.0, 4), np
 
 @dataclass(frozen=True)
 class Lidar:
-    """A spinning lidar: ring elevations [deg], ``azimuths`` per turn, mounted level at ``mount``
-    [m] on the base, range ``noise`` [m] along the beam."""
+    """A spinning lidar: ring elevations [deg], ``azimuths`` per turn, level at ``position`` [m]
+    on the base (its extrinsics' translation, no rotation), range ``noise`` [m] along the beam."""
 
     rings: tuple[float, ...] = RINGS
     azimuths: int = 1024
-    mount: tuple[float, float, float] = (1.0, 0.0, 1.8)
+    position: tuple[float, float, float] = (1.0, 0.0, 1.8)
     max_range: float = 80.0
     noise: float = 0.01
     dropout: float = 0.02  # echoes lost at random
@@ -99,7 +99,7 @@ def scan(scene: Scene, lidar: Lidar, base: tuple[float, float], rng: np.random.G
     float32 points [m] in the sensor frame, NaN where a beam returns nothing (up, too far, too
     grazing, occluded or lost)."""
     d = lidar.directions().reshape(-1, 3)
-    origin = np.array([base[0] + lidar.mount[0], base[1] + lidar.mount[1], lidar.mount[2]])
+    origin = np.array([base[0] + lidar.position[0], base[1] + lidar.position[1], lidar.position[2]])
     down = np.flatnonzero(d[:, 2] < -1e-6)
     dz = d[down, 2]
     reach = origin[2] / -dz  # on flat ground

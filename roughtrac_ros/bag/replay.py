@@ -88,7 +88,7 @@ class ReplayResult:
     output: Path | None = None
     unproven: str = ""  # why the bag's integrity cannot be proven by checksums ('' if it can)
     range_readings_lost: int = 0  # gaps in the ranger's stamps (graph.timing.ReadingGaps)
-    mount: dict[str, Any] = field(default_factory=dict)  # how the ranger's heights were taken (ProfileStage.mount_values)
+    profiler: dict[str, Any] = field(default_factory=dict)  # the ranger's height reference (ProfileStage.profiler_values)
     preview: dict[str, Any] = field(default_factory=dict)  # the lidar's previews and their checks (PreviewStage.values)
     checks: list[PreviewCheck] = field(default_factory=list)  # each preview against the drive-over
     view_mcap: Path | None = None  # the live view's channels of this replay, for Foxglove
@@ -116,7 +116,7 @@ class ReplayResult:
                                  "reasons": e.validity.reasons if e.validity is not None else ""}
                                 for e, v in zip(self.estimates, verdicts) if v == INVALID],
             "rejected": dict(self.rejected), "out_of_range_readings": self.dropped_readings,
-            "integrity_warning": self.unproven, "range_readings_lost": self.range_readings_lost, "mount": self.mount,
+            "integrity_warning": self.unproven, "range_readings_lost": self.range_readings_lost, "profiler": self.profiler,
             "preview": self.preview,
             "bag_seconds": self.bag_seconds, "wall_seconds": self.wall_seconds,
             "real_time_factor": self.bag_seconds / self.wall_seconds if self.wall_seconds > 0 else math.inf,
@@ -438,7 +438,7 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
     result.rejected = chain.rejected + chain.profile.refused  # the wheel's refusals, and the source's (never published)
     result.dropped_readings = chain.profile.dropped_readings
     result.range_readings_lost = chain.profile.gaps.lost
-    result.mount = chain.profile.mount_values()
+    result.profiler = chain.profile.profiler_values()
     if chain.preview is not None:
         result.preview, result.checks = chain.preview.stage.values(), list(chain.preview.stage.checks)
     return result
@@ -459,12 +459,12 @@ class VehicleResult:
     bag_seconds: float = 0.0
     output: Path | None = None
     unproven: str = ""  # why the bag's integrity cannot be proven by checksums ('' if it can)
-    mounts: dict[str, dict[str, Any]] = field(default_factory=dict)  # per track (ProfileStage.mount_values)
+    profilers: dict[str, dict[str, Any]] = field(default_factory=dict)  # per track (ProfileStage.profiler_values)
 
     @property
-    def mount(self) -> str:
-        """inertial or fixed when every track's is, else mixed."""
-        kinds = {m["mount"] for m in self.mounts.values()}
+    def height_reference(self) -> str:
+        """The tracks' rangers' height reference: inertial or fixed when every track's is, else mixed."""
+        kinds = {m["height_reference"] for m in self.profilers.values()}
         return kinds.pop() if len(kinds) == 1 else "mixed"
 
     def summary(self) -> dict[str, Any]:
@@ -482,7 +482,7 @@ class VehicleResult:
                        for name, r in self.wheels.items()},
             "iri_mean": {track: float(np.mean([f.field("iri") for f in frames_])) if frames_ else None
                          for track, frames_ in self.iri.items()},
-            "rejected": dict(self.rejected), "integrity_warning": self.unproven, "mount": self.mounts,
+            "rejected": dict(self.rejected), "integrity_warning": self.unproven, "profilers": self.profilers,
             "bag_seconds": self.bag_seconds, "wall_seconds": self.wall_seconds,
             "real_time_factor": self.bag_seconds / self.wall_seconds if self.wall_seconds > 0 else math.inf,
         }
@@ -535,5 +535,5 @@ def replay_vehicle(bag: str | Path, out: str | Path | None, values: dict[str, An
     _drive(bag, chain.topics, list(chain.range_topics), out, overwrite, progress, take, check).record(result)
     result.rejected = chain.all_rejected
     result.ticks_skipped = chain.vehicle.skipped
-    result.mounts = {track: stage.mount_values() for track, stage in chain.tracks.items()}
+    result.profilers = {track: stage.profiler_values() for track, stage in chain.tracks.items()}
     return result

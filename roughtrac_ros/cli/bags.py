@@ -25,14 +25,14 @@ def _warn_unproven(summary: dict[str, Any]) -> None:
              "may pass every check (the log times and stamps were checked)")
 
 
-def _mount_line(name: str, m: dict[str, Any]) -> None:
-    """The ranger mount's line: inertial with the IMU's health, or the fixed-mount assumption stated."""
-    if m["mount"] == "inertial":
+def _profiler_line(name: str, m: dict[str, Any]) -> None:
+    """The ranger's height reference: inertial with the IMU's health, or the fixed height's assumption stated."""
+    if m["height_reference"] == "inertial":
         dropped = f" and not integrated ({m['imu_restarts']} filter restarts)" if m["imu_saturated"] else ""
-        print(f"  {name}ranger mount: inertial (imu {m['imu_rate_hz']:.0f} Hz, {m['imu_saturated']} saturated{dropped}, "
+        print(f"  {name}ranger height: inertial (imu {m['imu_rate_hz']:.0f} Hz, {m['imu_saturated']} saturated{dropped}, "
               f"high-pass at {m['imu_cutoff_wavelength_m']:g} m; {m['readings_settling']} readings while its filter settled)")
     else:
-        print(f"  {name}ranger mount: {m['mount_note']}")
+        print(f"  {name}ranger height: {m['height_reference_note']}")
 
 
 def _preview_line(p: dict[str, Any]) -> None:
@@ -77,7 +77,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
           + ("" if s["eta_n_mean_valid"] is None else f"; η_n mean over the windows not invalid {s['eta_n_mean_valid']:.4f}"))
     print(f"  {s['messages']} messages in {s['wall_seconds']:.2f} s: {s['real_time_factor']:.0f}× real time"
           + (f"; dropped: {s['rejected']}" if s["rejected"] else "") + f"; out-of-range readings {s['out_of_range_readings']}")
-    _mount_line("", s["mount"])
+    _profiler_line("", s["profiler"])
     _preview_line(s["preview"])
     if "output" in s:
         print(f"  wrote {s['output']}")
@@ -111,8 +111,8 @@ def _replay_vehicle(args: argparse.Namespace, values: dict[str, Any], out: str |
               + counts_text(w["validity"]))
     print(f"  {s['messages']} messages in {s['wall_seconds']:.2f} s: {s['real_time_factor']:.0f}× real time"
           + (f"; dropped: {s['rejected']}" if s["rejected"] else ""))
-    for track, mount in s["mount"].items():
-        _mount_line(f"track {track}: ", mount)
+    for track, profiler in s["profilers"].items():
+        _profiler_line(f"track {track}: ", profiler)
     if "output" in s:
         print(f"  wrote {s['output']}")
     if counts["invalid"]:

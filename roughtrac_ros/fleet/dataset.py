@@ -41,7 +41,7 @@ from ..model.errors import RoughtracError
 
 # The format names the columns and the files: a change to either is a new format (the schema's
 # digest, schema_digest(), is tied to it in test_fleet.py and recorded in each dataset's marker).
-FORMAT = "roughtrac-batch 3"
+FORMAT = "roughtrac-batch 4"
 MARKER = "roughtrac-batch.json"
 TABLES = ("windows", "vehicles", "bags", "failures")
 PART = "part-0.parquet"  # a table's one committed file
@@ -73,7 +73,7 @@ _BAG = (
     ("eta_n_min", "float", "1"), ("eta_n_max", "float", "1"), ("measured_eta_n_mean", "float", "1"),
     ("vehicle_eta_n_mean", "float", "1"), ("iri_mean", "float", "m/km"), ("invalid_share", "float", "1"),
     ("pressure_mean", "float", "Pa"), ("speed_mean", "float", "m/s"), ("integrity_warning", "str", ""),
-    ("mount", "str", ""), ("fingerprint", "str", ""), ("params", "str", ""), ("roughtrac", "str", ""),
+    ("height_reference", "str", ""), ("fingerprint", "str", ""), ("params", "str", ""), ("roughtrac", "str", ""),
     ("run", "str", ""), ("written", "time", "ns"),
 )
 _FAILURE = (("bag", "str", ""), ("bag_id", "str", ""), ("vehicle", "str", ""), ("error", "str", ""), ("written", "time", "ns"))

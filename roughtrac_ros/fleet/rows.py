@@ -78,7 +78,7 @@ def vehicle_rows(result: VehicleResult, bag: str, vehicle: str) -> list[dict[str
 
 def summary_row(rows: list[dict[str, Any]], bag: str, vehicle: str, messages: int, bag_seconds: float,
                 wall_seconds: float, iri: list[Frame], unproven: str = "",
-                vehicle_states: list[dict[str, Any]] | None = None, mount: str = "") -> dict[str, Any]:
+                vehicle_states: list[dict[str, Any]] | None = None, height_reference: str = "") -> dict[str, Any]:
     """The bag's line of the summary table."""
     eta = [r["eta_n"] for r in rows]
     states = vehicle_states or []
@@ -95,7 +95,7 @@ def summary_row(rows: list[dict[str, Any]], bag: str, vehicle: str, messages: in
         "invalid_share": sum(r["validity"] == "invalid" for r in rows) / len(rows) if rows else NAN,
         "pressure_mean": sum(r["pressure"] for r in rows) / len(rows) if rows else NAN,
         "speed_mean": sum(r["speed"] for r in rows) / len(rows) if rows else NAN,
-        "integrity_warning": unproven, "vehicle_states": len(states), "mount": mount,
+        "integrity_warning": unproven, "vehicle_states": len(states), "height_reference": height_reference,
         "vehicle_eta_n_mean": sum(r["eta_n"] for r in states) / len(states) if states else NAN,
     }
 
@@ -132,8 +132,8 @@ def bag_rows(bag: str | Path, values: dict[str, Any], vehicle: str, vehicle_file
             iri += frames_
         states = vehicle_rows(v, name, vehicle)
         return rows, states, summary_row(rows, name, vehicle, v.messages, v.bag_seconds, v.wall_seconds, iri, v.unproven,
-                                         states, v.mount)
+                                         states, v.height_reference)
     r = replay_offline(bag, None, values, progress=False)
     rows = window_rows(r, name, vehicle, "", r.iri)
     return rows, [], summary_row(rows, name, vehicle, r.messages, r.bag_seconds, r.wall_seconds, r.iri, r.unproven,
-                                 mount=r.mount["mount"])
+                                 height_reference=r.profiler["height_reference"])

@@ -16,7 +16,7 @@ from ..model.iso8608 import CLASSES
 from ..model.limits import LIMITS
 from ..model.text_file import printable
 
-LEVER = LIMITS["lever arm"]  # a sensor's offset on the body: the imu's lever arm, the lidar's mount
+LEVER = LIMITS["lever arm"]  # a sensor's offset on the body: the imu's lever arm, the lidar's extrinsics' translation
 
 
 def _range(limit: str) -> tuple[float, float]:

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..model.errors import RoughtracError
 from ..model.geometry import heading
-from ..model.preview import Mount, Placed, Pose, TrackMap
+from ..model.preview import LidarExtrinsics, Placed, Pose, TrackMap
 from ..model.response import FrequencyBand
 from .chain import WheelChain
 from .factory import band_from
@@ -40,13 +40,13 @@ class PreviewConfig:
     """What the preview needs from its parameters (built and validated in one go)."""
 
     values: dict[str, Any]
-    mount: Mount
+    extrinsics: LidarExtrinsics
     band: FrequencyBand
 
     @classmethod
     def build(cls, values: dict[str, Any]) -> PreviewConfig:
         v = values
-        mount = Mount((v["points_x"], v["points_y"], v["points_z"]), (v["points_roll"], v["points_pitch"], v["points_yaw"]))
+        extrinsics = LidarExtrinsics((v["points_x"], v["points_y"], v["points_z"]), (v["points_roll"], v["points_pitch"], v["points_yaw"]))
         if not v["preview_near"] < v["preview_far"]:
             raise RoughtracError(f"preview_near ({v['preview_near']:g} m) must be below preview_far ({v['preview_far']:g} m)")
         if (v["preview_far"] - v["preview_near"]) / v["preview_dx"] < 64:
@@ -54,7 +54,7 @@ class PreviewConfig:
         from .tyre import TyreConfig
 
         TyreConfig.build(values | {"track_offset": 0.0, "input_margin": 0.0})  # its wheel chain's: validated now
-        return cls(dict(values), mount, band_from(values))
+        return cls(dict(values), extrinsics, band_from(values))
 
     @property
     def length(self) -> float:
@@ -154,7 +154,7 @@ class PreviewStage:
             return []
         pose, speed = located
         v = self.config.values
-        self.placed.add(self.map.place(points.xyz, self.config.mount, pose, (v["points_min_range"], v["points_max_range"])))
+        self.placed.add(self.map.place(points.xyz, self.config.extrinsics, pose, (v["points_min_range"], v["points_max_range"])))
         if self.next_at is None:
             self.next_at = pose.odometer + self.config.step  # the stretch needs some scans of its own first
         if pose.odometer < self.next_at or speed < MIN_SPEED:

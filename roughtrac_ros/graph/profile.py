@@ -19,7 +19,7 @@ from ..model import iso8608
 from ..model.content_band import LEAKAGE_RATIO, NoContent, Spectrum, profile_spectrum
 from ..model.errors import RoughtracError, positive
 from ..model.geometry import Quaternion, unit_quaternion
-from ..model.inertial import ImuCheck, InertialMount, InertialProfiler, vertical_acceleration
+from ..model.inertial import ImuCheck, ImuSetup, InertialProfiler, vertical_acceleration
 from ..model.iri import IriSegment, IriStream
 from ..model.limits import LIMITS
 from ..model.octave import band_means, fixed_slope_level
@@ -248,10 +248,10 @@ class ProfileConfig:
         return cls(values=dict(values), band=band, road_info=road_info, profile=profile, fit_band=fit_band)
 
     @property
-    def mount(self) -> InertialMount:
+    def imu_setup(self) -> ImuSetup:
         """Where the ranger sits from the IMU, and the inertial profile's cutoff."""
         v = self.values
-        return InertialMount((v["imu_lever_x"], v["imu_lever_y"], v["imu_lever_z"]),
+        return ImuSetup((v["imu_lever_x"], v["imu_lever_y"], v["imu_lever_z"]),
                              v["imu_cutoff_wavelength"] or v["window_length"])
 
 
@@ -272,8 +272,8 @@ def odom_speed(speed: float) -> float:
     return abs(float(speed))
 
 
-FIXED_MOUNT = ("fixed mount: no imu, so the ranger is taken to hang at a constant height, as on the thesis's rig; "
-               "on a vehicle's sprung body its bounce reads as road")
+FIXED_HEIGHT = ("fixed: no imu, so the ranger is taken to hang at a constant height, as on the thesis's rig; "
+                "on a vehicle's sprung body its bounce reads as road")
 
 
 class ImuHealth:
@@ -323,7 +323,7 @@ class ProfileStage:
         self.iri_history: collections.deque[IriSegment] = collections.deque(maxlen=100)
         self.imu = ImuHealth(imu_min_rate(config.values))
         self.refused: collections.Counter[str] = collections.Counter()  # frames and IRI blocks the plausibility gate kept back
-        self.mount_readings = collections.Counter[str]()  # ranger readings by how their height was taken
+        self.reference_readings = collections.Counter[str]()  # ranger readings by their height reference
         self.mode = ""  # the newest reading's: inertial, fixed or settling
         self.imu_fault = ""  # why the IMU was last not believed for a reading ('' if never)
         self.apply(config)
@@ -336,8 +336,8 @@ class ProfileStage:
             v = config.values
             self.stream = ProfileStream(v["grid_dx"], v["window_length"], v["window_overlap"])
             self.iri = IriStream(v["grid_dx"], v["iri_segment"])
-        if old is None or old.mount != config.mount or old.values["stale_timeout"] != config.values["stale_timeout"]:
-            self.inertial = InertialProfiler(config.mount, config.values["stale_timeout"])
+        if old is None or old.imu_setup != config.imu_setup or old.values["stale_timeout"] != config.values["stale_timeout"]:
+            self.inertial = InertialProfiler(config.imu_setup, config.values["stale_timeout"])
         self.imu.check.min_rate = imu_min_rate(config.values)
         self.config = config
         self.cursor = 0.0
@@ -366,7 +366,7 @@ class ProfileStage:
             self.imu.faults += 1
             if math.log10(self.imu.faults).is_integer():  # an IMU on the edge of a check: a log, not a flood
                 self.warn(f"imu: not used from t = {stamp:.3f} s (fault {self.imu.faults}): {fault}; "
-                          "the profile takes the ranger on a fixed mount")
+                          "the profile takes the ranger at a fixed height")
         elif was_faulty and not fault and math.log10(self.imu.faults).is_integer():
             self.warn(f"imu: passes its checks again at t = {stamp:.3f} s: its filter starts anew")
         if saturated:
@@ -384,31 +384,33 @@ class ProfileStage:
         self.inertial.on_imu(stamp, accel, q, speed)
 
     @property
-    def mount(self) -> str:
-        """How the ranger's heights have been taken: inertial, fixed, or mixed (some of each)."""
-        inertial, fixed = self.mount_readings["inertial"], self.mount_readings["fixed"]
+    def height_reference(self) -> str:
+        """What the ranger's own height was taken from: inertial (the IMU), fixed (a constant
+        height), or mixed (some readings each)."""
+        inertial, fixed = self.reference_readings["inertial"], self.reference_readings["fixed"]
         return "mixed" if inertial and fixed else "inertial" if inertial else "fixed"
 
-    def mount_values(self) -> dict[str, Any]:
-        """How the ranger's heights were taken, and the IMU's health, for a summary or /diagnostics."""
-        n = self.mount_readings
-        out: dict[str, Any] = {"mount": self.mount, "readings_inertial": n["inertial"], "readings_fixed": n["fixed"],
+    def profiler_values(self) -> dict[str, Any]:
+        """The ranger's height reference, its readings by reference, and the IMU's health, for a
+        summary's ``profiler`` or /diagnostics."""
+        n = self.reference_readings
+        out: dict[str, Any] = {"height_reference": self.height_reference, "readings_inertial": n["inertial"], "readings_fixed": n["fixed"],
                                "readings_settling": n["settling"], "imu_samples": self.imu.samples}
-        if self.mount != "inertial":
+        if self.height_reference != "inertial":
             if not self.imu.samples:
-                out["mount_note"] = FIXED_MOUNT
+                out["height_reference_note"] = FIXED_HEIGHT
             elif not self.config.values["use_imu"]:
-                out["mount_note"] = "fixed mount: use_imu is false, so the imu is not used"
+                out["height_reference_note"] = "fixed: use_imu is false, so the imu is not used"
             elif self.imu_fault:
-                out["mount_note"] = f"{self.mount} mount: {self.imu_fault}, so the ranger was taken on a fixed mount"
-            elif self.mount == "mixed":
-                out["mount_note"] = "mixed mount: the imu was stale for some readings, whose profile assumed a fixed mount"
+                out["height_reference_note"] = f"{self.height_reference}: {self.imu_fault}, so the ranger was taken at a fixed height"
+            elif self.height_reference == "mixed":
+                out["height_reference_note"] = "mixed: the imu was stale for some readings, whose profile assumed a fixed height"
             else:
-                out["mount_note"] = ("fixed mount: no imu sample came within stale_timeout of a ranger reading "
+                out["height_reference_note"] = ("fixed: no imu sample came within stale_timeout of a ranger reading "
                                      "(are their stamps on one clock?)")
         if self.imu.samples:
             out |= {"imu_rate_hz": self.imu.rate, "imu_saturated": self.imu.saturated, "imu_restarts": self.inertial.restarts,
-                    "imu_cutoff_wavelength_m": self.config.mount.cutoff_wavelength,
+                    "imu_cutoff_wavelength_m": self.config.imu_setup.cutoff_wavelength,
                     "imu_repeated_stamps": self.imu.check.repeated, "imu_faults": self.imu.faults}
             if self.imu_fault:
                 out["imu_fault"] = self.imu_fault
@@ -433,11 +435,11 @@ class ProfileStage:
             mode = "fixed"
             if use and self.mode == "inertial":
                 self.warn(f"imu: no sample within {self.config.values['stale_timeout']:g} s of the ranger at t = {stamp:.3f} s: "
-                          "the profile restarts on a fixed mount")
+                          "the profile restarts at a fixed height")
         if mode != self.mode and self.mode:
             self.stream.restart()
         self.mode = mode
-        self.mount_readings[mode] += 1
+        self.reference_readings[mode] += 1
         if mode == "settling":
             return None
         return self.inertial.height(stamp, value) if mode == "inertial" else -value  # a downward ranger: farther is lower

@@ -116,9 +116,9 @@ class DirectHighPass:
 
 
 @dataclass(frozen=True)
-class InertialMount:
-    """Where the ranger sits on the body: its lever arm from the IMU in the body frame [m] and the
-    cutoff wavelength λ_c [m] of the high-pass."""
+class ImuSetup:
+    """How the IMU serves the ranger: the ranger's lever arm from the IMU in the body frame [m]
+    and the cutoff wavelength λ_c [m] of the inertial profile's high-pass."""
 
     lever_arm: tuple[float, float, float]
     cutoff_wavelength: float
@@ -134,8 +134,8 @@ class InertialProfiler:
     """The IMU's filtered height, sample by sample, and the road height under the ranger at any
     ranger reading within ``max_lag`` [s] of the IMU's samples."""
 
-    def __init__(self, mount: InertialMount, max_lag: float) -> None:
-        self.mount = mount
+    def __init__(self, setup: ImuSetup, max_lag: float) -> None:
+        self.setup = setup
         self.max_lag = float(positive("imu max lag", max_lag, "s"))
         self.direct = DirectHighPass()
         self.restarts = 0
@@ -197,11 +197,11 @@ class InertialProfiler:
     @property
     def cutoff(self) -> float:
         """ω_c [rad/s] now."""
-        return cutoff(self.speed, self.mount.cutoff_wavelength)
+        return cutoff(self.speed, self.setup.cutoff_wavelength)
 
     def settled(self, t: float) -> bool:
         """Whether the filter has run long enough by ``t`` [s] to hold the road (not its start)."""
-        return self.started is not None and t - self.started >= settle_time(self.speed, self.mount.cutoff_wavelength)
+        return self.started is not None and t - self.started >= settle_time(self.speed, self.setup.cutoff_wavelength)
 
     def fresh(self, t: float) -> bool:
         """Whether an IMU sample lies within max_lag of ``t`` [s] (before or after)."""
@@ -227,7 +227,7 @@ class InertialProfiler:
     def height(self, t: float, range_: float) -> float:
         """The road's height [m] under the ranger reading ``range_`` [m] at ``t`` [s], high-passed."""
         q = self.rotation
-        lever = world_z(q, self.mount.lever_arm)
+        lever = world_z(q, self.setup.lever_arm)
         d = lever - range_ * world_z(q, (0.0, 0.0, 1.0))  # the beam along the body's −z
         return self.body_height(t) + self.direct.add(t, d, self.cutoff)
 

@@ -1,8 +1,8 @@
 """The road ahead from a lidar (README "Sensors"): returns placed on the wheel track's distance
 grid by the vehicle's pose, and the heights of a stretch ahead from them.
 
-A return x_s in the sensor's frame is x_b = R_m x_s + t_m in the base frame (the sensor's fixed
-mount) and P = p + R x_b in the odometry frame (the vehicle's pose: position p, orientation R).
+A return x_s in the sensor's frame is x_b = R_m x_s + t_m in the base frame (the lidar's
+extrinsics, constant) and P = p + R x_b in the odometry frame (the vehicle's pose: position p, orientation R).
 Its distance along the path is s = s_v + (P − p)·h, with s_v the odometer and h the heading (the
 base's x axis, levelled); its offset across is (P − p)·l, l the heading turned left; its height
 is P_z. So the vehicle's own bounce and pitch, when the pose holds them, leave the road's heights
@@ -24,15 +24,15 @@ GROW = 4096  # bins added to a track's grid at a time
 
 
 @dataclass(frozen=True)
-class Mount:
-    """The sensor on the base: translation [m] and rotation (roll, pitch, yaw) [rad]."""
+class LidarExtrinsics:
+    """The lidar's frame on the base: translation [m] and rotation (roll, pitch, yaw) [rad]."""
 
     translation: tuple[float, float, float]
     rotation: tuple[float, float, float]
 
     def __post_init__(self) -> None:
         if not all(math.isfinite(c) for c in self.translation + self.rotation):
-            raise RoughtracError(f"lidar mount {self.translation!r}, {self.rotation!r} must be finite")
+            raise RoughtracError(f"lidar extrinsics {self.translation!r}, {self.rotation!r} must be finite")
 
     @property
     def matrix(self) -> np.ndarray:
@@ -76,14 +76,14 @@ class TrackMap:
         self.sums = np.zeros(GROW)
         self.counts = np.zeros(GROW, dtype=np.int64)
 
-    def place(self, xyz: np.ndarray, mount: Mount, pose: Pose, ranges: tuple[float, float]) -> Placed:
+    def place(self, xyz: np.ndarray, extrinsics: LidarExtrinsics, pose: Pose, ranges: tuple[float, float]) -> Placed:
         """Add one scan's returns (sensor frame, rows x, y, z [m]) seen from ``pose``; only those
         within ``ranges`` [m] of the sensor count (range gating)."""
         out = Placed()
         distance = np.sqrt(np.einsum("ij,ij->i", xyz, xyz))
         gated = (distance >= ranges[0]) & (distance <= ranges[1])
         out.out_of_range = int(xyz.shape[0] - np.count_nonzero(gated))
-        body = xyz[gated] @ mount.matrix.T + np.asarray(mount.translation)
+        body = xyz[gated] @ extrinsics.matrix.T + np.asarray(extrinsics.translation)
         r = quaternion_matrix(pose.orientation)
         rel = body @ r.T  # P − p
         level = float(np.hypot(r[0, 0], r[1, 0]))

@@ -129,7 +129,7 @@ class ProfilePublisherLogic(NodeLogic[ProfileStage, ProfileConfig]):
                 last = stage.iri_history[-1]
                 values |= {"iri_m_per_km": last.iri, "iri_segment_m": f"{last.start:.0f}..{last.end:.0f}",
                            "iri_mean_m_per_km": sum(s.iri for s in stage.iri_history) / len(stage.iri_history)}
-            values |= stage.mount_values()
+            values |= stage.profiler_values()
             values["imu_stale"] = stage.imu.samples > 0 and stage.imu.stale(self.now(), self.p["stale_timeout"])
         level, message = OK, "publishing"
         if stage.info is not None:
@@ -137,17 +137,17 @@ class ProfilePublisherLogic(NodeLogic[ProfileStage, ProfileConfig]):
                        "road_n": stage.info.n, "gd_n0_m3": stage.info.gd_n0}
             message = f"road class {iso_letter(stage.info.iso_class)}"
         if self.p["source"] == "range":
-            message += "; " + ("inertial mount" if stage.imu.samples and self.p["use_imu"] and not stage.imu.check.fault
-                               else "fixed mount (imu not believed)" if stage.imu.samples and self.p["use_imu"] else "fixed mount (no imu)")
+            message += "; " + ("inertial height" if stage.imu.samples and self.p["use_imu"] and not stage.imu.check.fault
+                               else "fixed height (imu not believed)" if stage.imu.samples and self.p["use_imu"] else "fixed height (no imu)")
         if self.p["source"] == "range" and stage.imu.saturated:
             level, message = WARN, (f"imu saturated {stage.imu.saturated} time(s): not integrated, its filter restarted "
                                     f"{stage.inertial.restarts} time(s)")
         if stage.refused:
             level, message = WARN, f"implausible output not published: {dict(stage.refused)}"
         if self.p["source"] == "range" and self.p["use_imu"] and stage.imu.check.fault:
-            level, message = WARN, f"fixed mount: {stage.imu.check.fault}"
+            level, message = WARN, f"fixed height: {stage.imu.check.fault}"
         if self.p["source"] == "range" and values.get("imu_stale") and self.p["use_imu"]:
-            level, message = WARN, "imu stale: the profile assumes a fixed mount until it returns"
+            level, message = WARN, "imu stale: the profile assumes a fixed height until it returns"
         if speed_source == "stale":
             level, message = WARN, "odom stale: using parameter speed"
         if self.p["source"] == "range" and stage.gaps.lost:
