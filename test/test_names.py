@@ -7,11 +7,11 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import pytest
-
 from roughtrac_ros.graph.config import defaults
 from roughtrac_ros.graph.preview import PreviewConfig
 from roughtrac_ros.graph.profile import ProfileConfig, ProfileStage
+
+from needs import needs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -36,8 +36,8 @@ def test_each_concept_has_its_name():
     assert (extrinsics.translation, extrinsics.rotation) == ((1.0, 0.0, 1.8), (0.0, 0.1, 0.0))
 
 
-def test_the_summaries_and_the_batch_table_carry_the_height_reference():
-    pytest.importorskip("pyarrow")
+@needs("pyarrow")
+def test_the_batch_table_carries_the_height_reference_in_a_new_format():
     from roughtrac_ros.fleet import dataset
 
     names = [c[0] for c in dataset.COLUMNS["bags"]]

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from needs import needs
+
 ROOT = Path(__file__).resolve().parents[1]
 NODE_MODULES = ("efficiency_estimator", "enveloping_filter", "preview_estimator", "profile_publisher", "tyre_response",
                 "vehicle_efficiency", "view")
@@ -32,9 +34,9 @@ def test_no_node_module_writes_its_own_tail():
     assert [f.name for f in bodies] == ["_script"]  # one factory, not a function per node
 
 
+@needs("rclpy")
 @pytest.mark.parametrize("module", NODE_MODULES)
 def test_each_node_module_has_its_plain_and_lifecycle_class_and_main_from_the_factory(module, monkeypatch):
-    pytest.importorskip("rclpy")
     from roughtrac_ros.nodes import common
 
     mod = importlib.import_module(f"roughtrac_ros.nodes.{module}")

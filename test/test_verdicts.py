@@ -20,6 +20,8 @@ from roughtrac_ros.graph.config import defaults
 from roughtrac_ros.graph.errors import FrameError
 from roughtrac_ros.model import validity
 
+from needs import needs
+
 ROOT = Path(__file__).resolve().parents[1]
 NAN = math.nan
 # The codes a header carries and, written out by hand (not from LEVELS), the word each must read as.
@@ -48,7 +50,6 @@ def _counts(n: int) -> dict[str, int]:
 def replayed():
     """The four-wheel sample bag replayed as config/vehicle.yaml, every state (the vehicle's and
     each wheel's) given the codes 0, 1, 2, NaN in turn."""
-    pytest.importorskip("rosbags")
     from roughtrac_ros.bag.replay import replay_vehicle
     from roughtrac_ros.graph.vehicle import load_vehicle
 
@@ -101,6 +102,7 @@ def test_a_frame_whose_validity_is_no_code_is_refused_when_decoded(code):
 
 
 # ------------------------------------------------------------------------------ the replay summaries and the console
+@needs("rosbags")
 def test_the_summaries_count_every_verdict_and_nan_as_unjudged(replayed):
     wheel = replayed.wheels["front_left"]
     s = wheel.summary()  # raised on NaN: LEVELS[int(nan)]
@@ -112,8 +114,8 @@ def test_the_summaries_count_every_verdict_and_nan_as_unjudged(replayed):
 
 
 # ------------------------------------------------------------------------------ the reports
+@needs("rosbags")
 def test_the_single_wheel_report_names_every_window_and_draws_nan_unmarked(replayed):
-    pytest.importorskip("matplotlib")
     from roughtrac_ros import report
 
     wheel = replayed.wheels["front_left"]
@@ -121,9 +123,9 @@ def test_the_single_wheel_report_names_every_window_and_draws_nan_unmarked(repla
     assert report.eta_plot(wheel).startswith("data:image/png")  # int(nan) raised here too
 
 
+@needs("rosbags")
 def test_the_vehicle_report_shows_an_unjudged_state_as_unjudged_not_ok(replayed):
     """The vehicle page's windows table showed a state without a verdict (NaN) as "ok"."""
-    pytest.importorskip("matplotlib")
     from roughtrac_ros import report
 
     # The wheels' own windows all judged (caution): only the vehicle's states carry a NaN.
@@ -137,6 +139,7 @@ def test_the_vehicle_report_shows_an_unjudged_state_as_unjudged_not_ok(replayed)
 
 
 # ------------------------------------------------------------------------------ the fleet's rows
+@needs("rosbags")
 def test_the_fleet_rows_name_every_verdict(replayed):
     from roughtrac_ros.fleet.rows import summary_row, vehicle_rows, window_rows
 
@@ -148,6 +151,7 @@ def test_the_fleet_rows_name_every_verdict(replayed):
 
 
 # ------------------------------------------------------------------------------ the live view and the cab page
+@needs("rosbags")
 def test_the_view_and_the_cab_page_name_every_verdict_and_colour_only_the_levels(replayed):
     from roughtrac_ros.graph.view import CabView, message, schema
 
@@ -171,8 +175,8 @@ def test_the_view_and_the_cab_page_name_every_verdict_and_colour_only_the_levels
 
 
 # ------------------------------------------------------------------------------ the nodes' lines and diagnostics
+@needs("rosbags", "rclpy")
 def test_the_run_lines_and_the_vehicle_diagnostics_name_every_verdict(replayed):
-    pytest.importorskip("rclpy")
     from test_frames import wire
 
     from roughtrac_ros.nodes.common import ERROR, OK, WARN
