@@ -331,7 +331,7 @@ def rewritten(tmp_path: Path, storage: str, log_time: Any = lambda t: t, order: 
 def outcome(result: Any) -> dict[str, Any]:
     """What a replay found, without the clocks it was timed by and the storage's own warning."""
     kept = ("windows", "messages", "measured_updates", "iri_segments", "classes", "validity", "rejected",
-            "out_of_range_readings", "range_readings_lost", "mount")
+            "out_of_range_readings", "range_readings_lost", "profiler")
     summary = result.summary()
     return {k: summary[k] for k in kept} | {"eta_n": [e.eta_n for e in result.estimates],
                                             "measured": [m.field("eta_n") for m in result.measured]}

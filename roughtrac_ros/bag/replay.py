@@ -353,18 +353,18 @@ def _drive(bag: str | Path, topics: dict[str, str | None], required: list[str], 
     return _Run(i + 1, bag_seconds, wall, output, reader.unproven)
 
 
-def _why_no_window(rejected: Counter[str], mounts: list[dict[str, Any]], window_length: float, ranger: str) -> str:
+def _why_no_window(rejected: Counter[str], profilers: list[dict[str, Any]], window_length: float, ranger: str) -> str:
     """Why no profile window became an estimate, naming the sensor at fault: the ranger when its
     windows never completed, the imu when they did but each was refused and its readings made the
-    heights (an inertial mount) or its saturated samples kept any from completing, the stage and
+    heights (an inertial height reference) or its saturated samples kept any from completing, the stage and
     its input otherwise."""
     refused = sum(n for k, n in rejected.items() if k.rsplit("/", 1)[-1] == "profile_psd")
     imu_dropped = rejected.get("imu", 0)
-    on_imu = sum(m.get("readings_inertial", 0) + m.get("readings_settling", 0) for m in mounts)
-    saturated = sum(m.get("imu_saturated", 0) for m in mounts)
+    on_imu = sum(m.get("readings_inertial", 0) + m.get("readings_settling", 0) for m in profilers)
+    saturated = sum(m.get("imu_saturated", 0) for m in profilers)
     if refused and on_imu:
         return (f"{refused} profile windows completed and each was refused by the enveloping filter; their heights came "
-                f"from the ranger's {on_imu} readings on the imu (inertial mount), so the imu's accelerations made them: "
+                f"from the ranger's {on_imu} readings on the imu (inertial height reference), so the imu's accelerations made them: "
                 f"check the imu topic ({saturated} samples saturated, {imu_dropped} dropped), or set use_imu false")
     if refused:
         return (f"{refused} profile windows completed and each was refused by the enveloping filter: the ranger's "
@@ -420,7 +420,7 @@ def replay_offline(bag: str | Path, out: str | Path | None, values: dict[str, An
             raise BagError(f"{bag}: {missing}: set wheel_joint to the wheel's joint, or its η_n would rest on the "
                            "slip and torque parameters")
         if not result.estimates:
-            why = _why_no_window(chain.rejected, [chain.profile.mount_values()], values["window_length"],
+            why = _why_no_window(chain.rejected, [chain.profile.profiler_values()], values["window_length"],
                                  f"its range readings ({chain.profile.dropped_readings} out of range)")
             raise BagError(f"{bag}: no {'profile window completed' if why.startswith('its range') else 'traction estimate'} "
                            f"in {messages} messages: {why}")
@@ -527,7 +527,7 @@ def replay_vehicle(bag: str | Path, out: str | Path | None, values: dict[str, An
                 raise BagError(f"{bag}: wheel {name}'s {missing}: fix its joint in the vehicle file")
         if not result.vehicle:
             raise BagError(f"{bag}: no vehicle state in {messages} messages: "
-                           + _why_no_window(chain.all_rejected, [t.mount_values() for t in chain.tracks.values()],
+                           + _why_no_window(chain.all_rejected, [t.profiler_values() for t in chain.tracks.values()],
                                             (values | spec.parameters)["window_length"],
                                             f"its rangers' readings ({', '.join(chain.range_topics)}), before every driven wheel "
                                             "reaches them,"))
