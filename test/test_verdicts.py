@@ -184,7 +184,7 @@ def test_the_run_lines_and_the_vehicle_diagnostics_name_every_verdict(replayed):
     from roughtrac_ros.nodes.vehicle_efficiency import VehicleEfficiencyLogic
 
     out = io.StringIO()
-    node = SimpleNamespace(out=out, period=0.0, _last=-1e9, received=0, get_namespace=lambda: "/",
+    node = SimpleNamespace(out=out, period=0.0, _last=-1e9, received=0, label="/",
                            get_logger=lambda: pytest.fail("a state was refused"))
     wheel = replayed.wheels["front_left"]
     for e in wheel.estimates:
