@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 pytest.importorskip("rosbags")
@@ -353,6 +353,7 @@ def test_a_bag_logged_by_a_100_hz_clock_replays_as_the_same_bag_with_distinct_ti
 
 @settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(storage=st.sampled_from(["sqlite3", "mcap"]), seed=st.integers(0, 2**32 - 1))
+@example(storage="mcap", seed=429109)  # a tick split over two chunks whose start times are out of file order
 def test_rows_written_out_of_log_time_order_replay_in_log_time_order(tmp_path, storage, seed):
     """rosbag2's writer takes rows in any order (its API, a clock set back): with their stamps
     going back with them they are no damage, and replay as the bag written in order (the rows of

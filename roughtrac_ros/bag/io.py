@@ -337,9 +337,10 @@ class _Mcap(_Storage):
             self.file.verify_data_crc()
             # Chunks come in order of their first message, so a message held back is final once a
             # chunk starting after it begins: memory holds about one chunk, and overlapping chunks
-            # (which no writer we know makes) still come out in time order.
-            held: list[tuple[int, int, str, bytes | memoryview]] = []  # sorted by (time, record order)
-            seq = 0
+            # (which no writer we know makes) still come out in time order. Equal log times play
+            # in write order, which is the chunk's place in the file, not its place in time: a
+            # writer given rows out of time order writes a later chunk that starts earlier.
+            held: list[tuple[int, tuple[int, int], str, bytes | memoryview]] = []  # sorted by (time, write order)
             names: dict[int, str] = {}
             for chunk in self.file.chunks():
                 i = 0
@@ -347,16 +348,15 @@ class _Mcap(_Storage):
                     t, _, topic, data = held[i]
                     yield t, topic, data
                     i += 1
-                batch: list[tuple[int, int, str, bytes | memoryview]] = []
-                for c, t, d in self.file.messages(chunk):
+                batch: list[tuple[int, tuple[int, int], str, bytes | memoryview]] = []
+                for k, (c, t, d) in enumerate(self.file.messages(chunk)):
                     name = names.get(c)
                     if name is None:
                         name = names[c] = self._topic(c)
                     if name in topics:
-                        batch.append((t, seq, name, d))
-                        seq += 1
+                        batch.append((t, (chunk.offset, k), name, d))
                 batch.sort(key=lambda m: m[0])  # stable: equal stamps keep their record order
-                # Chunks that overlap in time (no writer we know makes them) merge with what is held.
+                # Chunks that overlap in time merge with what is held, by (time, write order).
                 held = batch if i == len(held) else sorted(held[i:] + batch, key=lambda m: (m[0], m[1]))
             for t, _, topic, data in held:
                 yield t, topic, data
