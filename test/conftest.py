@@ -7,21 +7,17 @@ import os
 import shutil
 import tempfile
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 settings.register_profile("roughtrac", deadline=None, max_examples=60, suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("roughtrac")
 
-# Never the default domain: this test process reserves a free domain id for its whole life
-# (domain_coordinator holds a port per id, so parallel runs never share one), and discovery
-# stays on this host. Subprocesses started by the tests inherit both.
+# Never the default domain: every process that runs tests (pytest alone, or each xdist worker)
+# reserves a free domain id for its whole life (domain_coordinator holds a port per id, so
+# parallel workers and parallel runs never share one), and discovery stays on this host.
+# Subprocesses started by the tests inherit both.
 _DOMAIN = contextlib.ExitStack()
-try:
-    from domain_coordinator import domain_id
-
-    os.environ["ROS_DOMAIN_ID"] = str(_DOMAIN.enter_context(domain_id()))
-except ImportError:  # no ROS wheels: the ROS tests skip themselves
-    pass
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 # Nothing under the user's home: every tool the tests start that would write there (ROS logs,
@@ -48,8 +44,19 @@ for _name, _folder in _HOME_VARIABLES.items():
     os.environ[_name] = os.path.join(_SCRATCH, _folder)
 
 
-def pytest_unconfigure(config: object) -> None:
-    """Give the environment back and remove the scratch home."""
+def pytest_configure(config: pytest.Config) -> None:
+    if not hasattr(config, "workerinput") and config.getoption("dist", "no") != "no":
+        return  # the xdist controller runs no test: its workers reserve their own domains
+    try:
+        from domain_coordinator import domain_id
+    except ImportError:  # no ROS wheels: the ROS tests skip themselves
+        return
+    os.environ["ROS_DOMAIN_ID"] = str(_DOMAIN.enter_context(domain_id()))
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    """Give the environment back, remove the scratch home, and free this process's domain."""
+    _DOMAIN.close()
     for name, value in _SAVED_ENVIRONMENT.items():
         if value is None:
             os.environ.pop(name, None)
