@@ -76,8 +76,8 @@ def test_no_numpy_warning_reaches_the_user_even_when_numbers_overflow():
         assert not re.search(r"\b(nan|inf)\b", proc.stdout)
 
 
-def test_a_closed_pipe_is_no_error():
-    proc = subprocess.run(f"{sys.executable} -m roughtrac_ros.cli sweep slip --json --no-plot --out /tmp/rt-pipe-sweep "
+def test_a_closed_pipe_is_no_error(tmp_path):
+    proc = subprocess.run(f"{sys.executable} -m roughtrac_ros.cli sweep slip --json --no-plot --out {tmp_path / 'sweep'} "
                           f"--overwrite --points 400 | head -c 10", shell=True, capture_output=True, text=True)
     assert "Broken pipe" not in proc.stderr and "Traceback" not in proc.stderr and "Error" not in proc.stderr
 
