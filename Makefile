@@ -40,7 +40,7 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check roughtrac_ros test benchmarks bags config
 	$(BIN)/mypy --strict
-	$(BIN)/python -m pytest -q test
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup test
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_model.py

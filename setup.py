@@ -37,7 +37,8 @@ setup(
         # roughtrac batch: Parquet datasets on a Dask cluster (local by default).
         "fleet": ["pyarrow>=14", "dask[distributed]>=2024.1", "rosbags>=0.11"],
         # The checks `make test` runs: pinned, so a new release's new rule never breaks CI by surprise.
-        "test": ["pytest>=7", "pytest-timeout>=2", "hypothesis>=6", "ros-jazzy-domain-coordinator", "colcon-common-extensions",
+        "test": ["pytest>=7", "pytest-timeout>=2", "pytest-xdist>=3",  # the suite runs on every core (make test)
+                 "hypothesis>=6", "ros-jazzy-domain-coordinator", "colcon-common-extensions",
                  "cryptography>=41", "mypy==2.4.1", "ruff==0.17.7", "types-PyYAML",
                  "duckdb>=1.0",  # the fleet tests read datasets as analysts do
                  "websockets>=12"],  # the view test speaks Foxglove's protocol as a client
