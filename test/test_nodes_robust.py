@@ -233,13 +233,15 @@ def test_measured_efficiency_without_any_profile_sensor(graph):
 
 # ------------------------------------------------------------------------- live IRI
 def test_the_ranger_profile_publishes_its_iri_per_segment(graph):
-    dx, speed, rate = 0.005, 5.0, 400.0
-    heights = random_profile(112.0, dx, iso8608.go_of_class("D"), 2.0, seed=11, band=(0.01, 20.0))
-    nodes, probe = start(graph, source="range", grid_dx=0.0125, window_length=20.0)
+    # One 25 m segment (not the default 100 m): the same check on a quarter of the readings
+    dx, speed, rate, segment = 0.005, 5.0, 400.0, 25.0
+    heights = random_profile(segment + 12.0, dx, iso8608.go_of_class("D"), 2.0, seed=11, band=(0.01, 20.0))
+    nodes, probe = start(graph, source="range", grid_dx=0.0125, window_length=20.0, iri_segment=segment)
     range_pub = probe.publisher(Range, "range", 100)
     odom_pub = probe.publisher(Odometry, "odom", 10)
     graph.spin_until(lambda: range_pub.get_subscription_count() > 0 and odom_pub.get_subscription_count() > 0, 5.0)
-    offline = ProfileStage(ProfileConfig.build(defaults() | {"source": "range", "grid_dx": 0.0125, "window_length": 20.0}))
+    offline = ProfileStage(ProfileConfig.build(defaults() | {"source": "range", "grid_dx": 0.0125, "window_length": 20.0,
+                                                         "iri_segment": segment}))
     t = np.arange(0.0, heights.size * dx / speed, 1.0 / rate)
     samples = np.interp(t * speed, np.arange(heights.size) * dx, heights)
     offline_iri = []
@@ -261,7 +263,7 @@ def test_the_ranger_profile_publishes_its_iri_per_segment(graph):
     # The node runs the replay's code; a best-effort reading lost in this fast in-process drive may
     # move the last digits (bit-for-bit equality over DDS: test_bags_live).
     assert live[0].values["iri"] == pytest.approx(offline_iri[0].values["iri"], rel=1e-3)
-    assert live[0].values["start"] == 0.0 and live[0].values["end"] == pytest.approx(100.0)
+    assert live[0].values["start"] == 0.0 and live[0].values["end"] == pytest.approx(segment)
     assert 5.0 < live[0].values["iri"] < 40.0  # class D: IRI in the tens of m/km
     graph.spin_until(lambda: any(kv.key == "iri_m_per_km" for s in status(probe, "profile_publisher") for kv in s.values), 3.0)
     values = {kv.key: kv.value for kv in status(probe, "profile_publisher")[-1].values}
