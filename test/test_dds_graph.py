@@ -22,6 +22,7 @@ from ros_helpers import Graph, Probe  # skips the module without rclpy
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "config" / "roughtrac.yaml"
+pytestmark = pytest.mark.realtime
 NODES = ("profile_publisher", "enveloping_filter", "tyre_response", "efficiency_estimator")
 GRAPHS = {
     "/front_left": {"road_class": "C", "inflation_pressure": 137.9e3, "speed": 4.0, "slip": 0.15},

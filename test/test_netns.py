@@ -21,7 +21,7 @@ from roughtrac_ros.graph import frames
 from roughtrac_ros.model import OperatingPoint, PowerLawRoad, predict
 
 WHY = namespaces_unavailable()
-pytestmark = pytest.mark.skipif(bool(WHY), reason=f"network namespaces unavailable: {WHY}")
+pytestmark = [pytest.mark.realtime, pytest.mark.skipif(bool(WHY), reason=f"network namespaces unavailable: {WHY}")]
 PY = sys.executable
 
 

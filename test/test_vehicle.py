@@ -317,6 +317,7 @@ def _live(bag, processes: bool):
 LOSS = ("reading(s) lost", "arrived after the frame", "no vehicle state for")  # what a graph that falls behind says
 
 
+@pytest.mark.realtime
 @needs("rosbags")
 @pytest.mark.parametrize("processes", [False, True], ids=["one process", "a process per node"])
 def test_live_vehicle_replay_gives_the_offline_vehicle_eta_n(short_vehicle_bag, processes):

@@ -30,7 +30,7 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 BAG = ROOT / "bags" / "rough1_34kPa_3mps"  # 38 s at 3 m/s: a window every 1.7 s, each with an ok verdict
 SCREENSHOT = ROOT / "docs" / "cab.png"  # written when ROUGHTRAC_SCREENSHOT=1 (README "Watching it live")
 
-pytestmark = [pytest.mark.slow,
+pytestmark = [pytest.mark.slow, pytest.mark.realtime,
               pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium: apt-get install chromium (CI's .ci/run does)")]
 
 
