@@ -12,6 +12,8 @@ import pytest
 
 pytest.importorskip("rosbags")
 pytest.importorskip("rclpy")  # every test here runs nodes on bags, so the module skips as one
+from rclpy.qos import qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Range
 from std_msgs.msg import Float64MultiArray
 
@@ -29,6 +31,7 @@ from roughtrac_ros.nodes.tyre_response import TyreResponse
 from ros_helpers import Graph, Probe
 
 CLI = [sys.executable, "-m", "roughtrac_ros.cli"]
+pytestmark = pytest.mark.realtime
 
 
 @pytest.fixture(scope="module")
@@ -166,7 +169,15 @@ def test_a_signal_stops_a_live_replay_cleanly(short_bag, sig, loop):
     """Used to end in 'internal error: RCLError: … publisher's context is invalid', 6 of 6 times."""
     proc = subprocess.Popen(CLI + ["replay", str(short_bag), "--live", "--wait", "0"] + (["--loop"] if loop else []),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(2.5)  # publishing by now
+    graph = Graph()
+    try:  # until it publishes: a fixed 2.5 s was idle time on a quiet machine and too short on a busy one
+        probe = Probe(graph.context)
+        probe.listen(Clock, "/clock", qos_profile_sensor_data)
+        graph.nodes.append(probe)
+        graph.executor.add_node(probe)
+        assert graph.spin_until(lambda: bool(probe.received["/clock"]), 60.0)
+    finally:
+        graph.close()
     assert proc.poll() is None
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=20)
