@@ -122,15 +122,19 @@ def test_parameter_services_and_coroutine_callbacks(ctx, executor):
     for n in (server, caller):
         ex.add_node(n)
     results: list[bool] = []
+    sent = []
 
     async def set_gain() -> None:
+        sent.append(1)
         request = SetParameters.Request(parameters=[Parameter("gain", value=2.5).to_parameter_msg()])
         response = await client.call_async(request)
         results.append(response.results[0].successful)
 
     assert spin_until(ex, client.service_is_ready)
-    caller.create_timer(0.05, set_gain)
+    timer = caller.create_timer(0.05, set_gain)
     assert spin_until(ex, lambda: len(results) >= 2)
+    timer.cancel()  # and every 2.5 sent answered: a late one landed after the 3.0 below on a loaded machine
+    assert spin_until(ex, lambda: len(results) == len(sent))
     assert all(results) and server.get_parameter("gain").value == 2.5
     future = client.call_async(SetParameters.Request(parameters=[Parameter("gain", value=3.0).to_parameter_msg()]))
     ex.spin_until_future_complete(future, timeout_sec=5.0)
