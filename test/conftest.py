@@ -65,6 +65,20 @@ def pytest_unconfigure(config: pytest.Config) -> None:
     shutil.rmtree(_SCRATCH, ignore_errors=True)
 
 
+@pytest.fixture(scope="session")
+def sample_replay():
+    """The offline replay of a bundled sample bag (by name) with the default parameters: made once
+    per bag per test process, since several modules check the same replays (read them only)."""
+    from functools import cache
+    from pathlib import Path
+
+    from roughtrac_ros.bag.replay import replay_offline
+    from roughtrac_ros.graph.config import defaults
+
+    bags = Path(__file__).resolve().parents[1] / "bags"
+    return cache(lambda name: replay_offline(bags / name, None, defaults(), progress=False))
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     # `--dist loadgroup` sends one group to one worker: the real-time tests queue there, never two at once
     for item in items:

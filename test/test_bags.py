@@ -100,8 +100,8 @@ def test_regenerated_values_agree_to_the_last_bits_and_no_further(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def replays():
-    return {run.name: replay_offline(BAGS / run.name, None, defaults()) for run in RUNS}
+def replays(sample_replay):
+    return {run.name: sample_replay(run.name) for run in RUNS}
 
 
 def test_samples_are_small_documented_and_in_both_storages():

@@ -155,16 +155,12 @@ def test_cli_advise_rejects_a_bad_range(capsys):
 
 
 # ------------------------------------------------------------------------ on the sample bags
-import roughtrac_ros.bag.replay as bags  # rosbags is needed only where a test says so
-
-
 @pytest.fixture(scope="module")
-def replays():
+def replays(sample_replay):
     pytest.importorskip("rosbags")
     from roughtrac_ros.bag.samples import RUNS
 
-    return {run: bags.replay_offline(f"{__import__('pathlib').Path(__file__).parents[1]}/bags/{run.name}", None, defaults())
-            for run in RUNS if len(run.segments) == 1}
+    return {run: sample_replay(run.name) for run in RUNS if len(run.segments) == 1}
 
 
 def test_measured_and_predicted_agree_on_the_sample_bags(replays):
