@@ -80,7 +80,10 @@ def sample_replay():
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    # `--dist loadgroup` sends one group to one worker: the real-time tests queue there, never two at once
+    # `--dist loadgroup` sends one group to one worker: a module's tests together (its module
+    # fixtures, such as the fleet's batch or the preview's drive, made once, not once per worker),
+    # and the real-time tests queued one after another, never two at once
     for item in items:
-        if item.get_closest_marker("realtime"):
-            item.add_marker(pytest.mark.xdist_group("realtime"))
+        if not item.get_closest_marker("xdist_group"):
+            group = "realtime" if item.get_closest_marker("realtime") else item.nodeid.split("::")[0]
+            item.add_marker(pytest.mark.xdist_group(group))
