@@ -108,8 +108,14 @@ def test_live_replay_loops_and_the_graph_survives_the_clock_jump(short_bag):
         probe = graph_on_sim_time(graph)
         proc = subprocess.Popen(CLI + ["replay", str(short_bag), "--live", "--rate", "4", "--loop", "--wait", "15"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        # two passes of a 9 s bag at 4×: the sequence keeps counting while the stamps jump back
-        graph.spin_until(lambda: len(probe.received["traction/state"]) >= 9, 40.0)
+        # two passes of a 9 s bag at 4×: the sequence keeps counting while the stamps jump back.
+        # Spun until a state of the second pass arrived, not for 9 states: a loaded machine loses
+        # readings at 4× and completes fewer windows per pass, and the 9 then took over 40 s.
+        def second_pass() -> bool:
+            stamps = [frames.decode(m, "traction_state").stamp for m in probe.received["traction/state"]]
+            return any(b < a for a, b in zip(stamps, stamps[1:]))
+
+        graph.spin_until(second_pass, 60.0)
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=15)
         assert proc.returncode == 0
