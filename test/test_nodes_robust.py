@@ -232,6 +232,7 @@ def test_measured_efficiency_without_any_profile_sensor(graph):
 
 
 # ------------------------------------------------------------------------- live IRI
+@pytest.mark.realtime  # a reading lost to a busy core moves the segment's IRI past the tolerance
 def test_the_ranger_profile_publishes_its_iri_per_segment(graph):
     # One 25 m segment (not the default 100 m): the same check on a quarter of the readings
     dx, speed, rate, segment = 0.005, 5.0, 400.0, 25.0

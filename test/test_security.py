@@ -3,6 +3,7 @@ secured run the middleware cannot do is refused in one line; spellings rcl ignor
 
 from __future__ import annotations
 
+import functools
 import os
 import re
 import shutil
@@ -95,16 +96,20 @@ def test_the_topology_is_what_the_running_nodes_use():
     from roughtrac_ros.nodes.profile_publisher import ProfilePublisher
     from roughtrac_ros.nodes.tyre_response import TyreResponse
 
+    # A namespace of its own: a node of the same name that an earlier test in this domain left
+    # behind (a process whose participant DDS has not yet purged) must not answer for ours.
+    ns = "/topology_check"
     graph = ros_helpers.Graph()
     try:
-        nodes = {cls.NAME: graph.add(cls, **({"source": "range"} if cls is ProfilePublisher else {}))
+        nodes = {cls.NAME: graph.add(functools.partial(cls, namespace=ns), **({"source": "range"} if cls is ProfilePublisher else {}))
                  for cls in (ProfilePublisher, EnvelopingFilter, TyreResponse, EfficiencyEstimator)}
         probe = ros_helpers.Probe(graph.context)
         graph.nodes.append(probe)
 
         def seen(name: str, kind: str) -> set[str]:
             get = probe.get_publisher_names_and_types_by_node if kind == "publish" else probe.get_subscriber_names_and_types_by_node
-            return {t.lstrip("/") for t, _ in get(name, "/")} - {"rosout", "parameter_events", "diagnostics", "clock"}
+            names = {t.removeprefix(ns + "/") if t.startswith(ns + "/") else t.lstrip("/") for t, _ in get(name, ns)}
+            return names - {"rosout", "parameter_events", "diagnostics", "clock"}
 
         def complete() -> bool:
             return all(seen(n, k) == set(NODE_TOPICS[n][k]) for n in nodes for k in ("publish", "subscribe"))
