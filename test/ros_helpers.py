@@ -77,3 +77,14 @@ class Probe(Node):
         if topic not in self._pubs:
             self._pubs[topic] = self.create_publisher(msg_type, topic, qos)
         return self._pubs[topic]
+
+
+def stamped(msg: Any, when: float) -> Any:
+    """``msg`` with its header stamped ``when`` [s], to the nearest nanosecond."""
+    msg.header.stamp.sec, msg.header.stamp.nanosec = int(when), int(round((when % 1) * 1e9))
+    return msg
+
+
+def ranger_and_imu_events(seconds: int, range_hz: int = 250, imu_hz: int = 200) -> list[tuple[float, str]]:
+    """The times [s] of a ranger's ("range") and an IMU's ("imu") readings over ``seconds``, in time order."""
+    return sorted([(k / range_hz, "range") for k in range(range_hz * seconds)] + [(k / imu_hz, "imu") for k in range(imu_hz * seconds)])

@@ -470,11 +470,8 @@ def test_the_live_profile_publisher_publishes_no_glitch():
         rng = np.random.default_rng(4)
         t0 = 2000.0
 
-        def stamped(msg, when):
-            msg.header.stamp.sec, msg.header.stamp.nanosec = int(when), int(round((when % 1) * 1e9))
-            return msg
-
-        events = sorted([(k / 250.0, "range") for k in range(250 * 8)] + [(k / 200.0, "imu") for k in range(200 * 8)])
+        stamped = ros_helpers.stamped
+        events = ros_helpers.ranger_and_imu_events(8)
         for i, (t, kind) in enumerate(events):
             if kind == "imu":
                 msg = Imu()

@@ -23,7 +23,7 @@ from roughtrac_ros.nodes.enveloping_filter import EnvelopingFilter
 from roughtrac_ros.nodes.profile_publisher import ProfilePublisher
 from roughtrac_ros.nodes.tyre_response import TyreResponse
 
-from ros_helpers import Graph, Probe, SingleThreadedExecutor  # skips the module without rclpy
+from ros_helpers import Graph, Probe, SingleThreadedExecutor, ranger_and_imu_events, stamped  # skips the module without rclpy
 
 NODES = (ProfilePublisher, EnvelopingFilter, TyreResponse, EfficiencyEstimator)
 
@@ -318,11 +318,7 @@ def test_the_profile_publisher_takes_an_imu_and_reports_its_health(graph):
     rng = np.random.default_rng(2)
     t0 = 1000.0
 
-    def stamped(msg, when):
-        msg.header.stamp.sec, msg.header.stamp.nanosec = int(when), int(round((when % 1) * 1e9))
-        return msg
-
-    events = sorted([(k / 250.0, "range") for k in range(250 * 6)] + [(k / 200.0, "imu") for k in range(200 * 6)])
+    events = ranger_and_imu_events(6)
     for i, (t, kind) in enumerate(events):
         if kind == "imu":
             msg = Imu()
