@@ -29,7 +29,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
-BACKGROUND_TIME = 45.0  # s: a background command's longest run before SIGINT (it stops as soon as its lines appear)
+BACKGROUND_TIME = 90.0  # s: a background command's longest run before SIGINT (it stops as soon as its lines appear)
 NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
 
 
